@@ -202,6 +202,24 @@ class ParameterError(ValueError):
     """A parameter set or file that cannot be used; the message names the field."""
 
 
+def allowed_range(name: str) -> str:
+    """The allowed range of a field, e.g. ``(0, 1e+05]``, from its constraints."""
+    f = Params.model_fields.get(name)
+    if f is None:
+        return ""
+    lo, lo_b, hi, hi_b = "-inf", "(", "inf", ")"
+    for m in f.metadata:
+        for attr, side, br in (("gt", "lo", "("), ("ge", "lo", "["), ("lt", "hi", ")"),
+                               ("le", "hi", "]")):
+            v = getattr(m, attr, None)
+            if v is not None:
+                if side == "lo":
+                    lo, lo_b = f"{v:g}", br
+                else:
+                    hi, hi_b = f"{v:g}", br
+    return f"{lo_b}{lo}, {hi}{hi_b}"
+
+
 def format_validation_error(err: ValidationError) -> str:
     lines = []
     for e in err.errors():
@@ -209,6 +227,10 @@ def format_validation_error(err: ValidationError) -> str:
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown parameter (see `suspensionlab params` for the valid names)"
+        else:
+            rng = allowed_range(str(e["loc"][0])) if e["loc"] else ""
+            if rng:
+                msg += f"; allowed range {rng}"
         lines.append(f"{loc}: {msg} (got {e.get('input')!r})")
     return "; ".join(lines)
 

@@ -54,7 +54,8 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
              dt_out: float = 1e-3, method: Literal["dopri5", "rk4"] = "dopri5",
              rtol: float = 1e-6, atol_scale: float | None = None, max_step: float = 1e-2,
              dt: float = 1e-4, backend: Literal["numba", "scipy"] = "numba",
-             scipy_method: str = "RK45", max_steps: int = 10_000_000) -> Result:
+             scipy_method: str = "RK45", max_steps: int = 10_000_000,
+             x0: dict[str, float] | None = None) -> Result:
     """Simulate one system on one road.
 
     Parameters
@@ -79,6 +80,8 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     backend : {"numba", "scipy"}
         The compiled engine, or SciPy's ``solve_ivp`` on the same equations in plain Python
         (the reference; slow).
+    x0 : dict, optional
+        Initial values of some states by name (default: rest at static equilibrium).
 
     Returns
     -------
@@ -101,7 +104,14 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     n_out = int(round(t_end / dt_out)) + 1
     t_out = np.linspace(0.0, (n_out - 1) * dt_out, n_out)
     p = sysm.pack(prm)
-    x0 = sysm.initial_state(prm)
+    x_init = sysm.initial_state(prm)
+    for name, value in (x0 or {}).items():
+        if name not in sysm.state_names:
+            raise ValueError(f"x0: unknown state {name!r} of {sysm.name}; states are "
+                             f"{', '.join(sysm.state_names)}")
+        if not np.isfinite(value):
+            raise ValueError(f"x0: {name} must be finite (got {value!r})")
+        x_init[sysm.state_names.index(name)] = float(value)
     scale = sysm.state_scale(prm)
     atol = (rtol if atol_scale is None else atol_scale) * scale
     xlim = 1e6 * scale * np.where(np.arange(scale.size) < 8, 1.0, 1e3)
@@ -110,10 +120,10 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     comp = sysm.compiled
     if backend == "numba":
         if method == "dopri5":
-            X, status, tf, xf, st = comp.dopri5(x0, p, ra, t_out, bps, rtol, atol, xlim,
+            X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
                                                 max_step, 1e-12, max_steps, _P)
         elif method == "rk4":
-            X, status, tf, xf, st = comp.rk4(x0, p, ra, t_out, bps, xlim, dt, max_steps)
+            X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps)
         else:
             raise ValueError(f"method must be 'dopri5' or 'rk4' (got {method!r})")
         if status != OK:
@@ -121,7 +131,7 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
                                   dict(zip(sysm.state_names, map(float, xf))))
         stats = SolverStats(method, backend, int(st[0]), int(st[1]), int(st[2]))
     elif backend == "scipy":
-        X, nfev = comp.scipy(x0, p, ra, t_out, bps, rtol, atol, max_step, scipy_method)
+        X, nfev = comp.scipy(x_init, p, ra, t_out, bps, rtol, atol, max_step, scipy_method)
         stats = SolverStats(scipy_method, backend, -1, -1, int(nfev))
     else:
         raise ValueError(f"backend must be 'numba' or 'scipy' (got {backend!r})")

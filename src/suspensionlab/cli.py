@@ -1,0 +1,128 @@
+"""The ``suspensionlab`` command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .params import ParameterError, Params, load_params
+from .results import SimulationError, atomic_write_text
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Simulate the NAC electrohydraulic quarter-car active suspension.")
+console = Console()
+err_console = Console(stderr=True)
+
+
+def _fail(msg: str) -> None:
+    err_console.print(f"[bold red]error:[/] {msg}", highlight=False)
+    raise typer.Exit(2)
+
+
+def _load(params: Optional[Path]) -> Params:
+    if params is None:
+        return Params()
+    try:
+        return load_params(params)
+    except ParameterError as exc:
+        _fail(str(exc))
+    raise AssertionError  # unreachable
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.6g}"
+    if isinstance(v, list):
+        if v and isinstance(v[0], list):
+            return ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in v) or "none"
+        return ", ".join(_fmt(x) for x in v) or "none"
+    return str(v)
+
+
+@app.command()
+def params(params: Optional[Path] = typer.Option(None, "--params", help="TOML overrides"),
+           json_out: bool = typer.Option(False, "--json", help="print JSON only")) -> None:
+    """Print every parameter with its value, unit and evidence label."""
+    prm = _load(params)
+    rows = prm.table()
+    if json_out:
+        print(json.dumps([{k: r[k] for k in ("name", "value", "unit", "label")} for r in rows],
+                         indent=1))
+        return
+    t = Table(title="suspensionlab parameters")
+    for col in ("name", "value", "unit", "label", "description"):
+        t.add_column(col, overflow="fold")
+    for r in rows:
+        t.add_row(r["name"], _fmt(r["value"]), r["unit"], r["label"], r["description"])
+    console.print(t)
+
+
+@app.command()
+def run(case: Optional[int] = typer.Option(None, "--case", help="road Case 1-4"),
+        road: Optional[Path] = typer.Option(None, "--road", help="CSV road (t [s], xr [m])"),
+        system: str = typer.Option("nac", "--system", help="passive, nac or annc"),
+        t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
+        params: Optional[Path] = typer.Option(None, "--params", help="TOML overrides"),
+        out: Optional[Path] = typer.Option(None, "--out", help="write series and a plot here"),
+        json_out: bool = typer.Option(False, "--json", help="print only the metrics JSON"),
+        dt_out: float = typer.Option(1e-3, "--dt-out", help="output grid spacing, s"),
+        rtol: float = typer.Option(1e-6, "--rtol", help="relative tolerance"),
+        method: str = typer.Option("dopri5", "--method", help="dopri5 or rk4")) -> None:
+    """Simulate one system on one road and print its metrics."""
+    from .road import case as road_case
+    from .road import from_csv
+    from .simulate import simulate
+    from .systems import SYSTEMS
+
+    if system.lower() not in SYSTEMS:
+        _fail(f"--system must be one of {', '.join(sorted(SYSTEMS))} (got {system!r})")
+    if case is not None and road is not None:
+        _fail("give either --case or --road, not both")
+    if case is not None and case not in (1, 2, 3, 4):
+        _fail(f"--case must be 1, 2, 3 or 4 (got {case})")
+    if method not in ("dopri5", "rk4"):
+        _fail(f"--method must be dopri5 or rk4 (got {method!r})")
+    prm = _load(params)
+    try:
+        rd = from_csv(road) if road is not None else road_case(case or 1)
+        res = simulate(system, road=rd, t_end=t_end, params=prm, dt_out=dt_out, rtol=rtol,
+                       method=method)
+    except SimulationError as exc:
+        err_console.print(f"[bold red]simulation failed:[/] {exc}", highlight=False)
+        raise typer.Exit(1) from None
+    except ValueError as exc:
+        _fail(str(exc))
+    m = res.metrics
+    if out is not None:
+        from .figures import plot_run
+
+        out.mkdir(parents=True, exist_ok=True)
+        stem = f"{res.system}_{res.road.name}"
+        res.to_csv(out / f"{stem}.csv")
+        res.to_parquet(out / f"{stem}.parquet")
+        atomic_write_text(out / f"{stem}_metrics.json", res.metrics_json())
+        plot_run(res, out / f"{stem}.png")
+    if json_out:
+        sys.stdout.write(res.metrics_json() + "\n")
+        return
+    t = Table(title=f"{res.system} on {res.road.name} ({res.road.description})")
+    t.add_column("metric")
+    t.add_column("value", overflow="fold")
+    for k, v in m.items():
+        t.add_row(k, _fmt(v))
+    console.print(t)
+    console.print(f"solver: {res.stats.method}, {res.stats.accepted_steps} steps, "
+                  f"{res.stats.rejected_steps} rejected", highlight=False)
+    if out is not None:
+        console.print(f"wrote {out}/", highlight=False)
+
+
+def main() -> None:  # pragma: no cover
+    app()
