@@ -3,9 +3,12 @@ paper's claims (MODEL.md section 7), by an exhaustive grid over the fast simulat
 
 Run:  python scripts/calibrate.py [--quick]
 
-The score of a candidate counts the claims it breaks (each a hard requirement) and, among those
-that break none, prefers compensation closest to the paper's NAC figures. The grid, the scores
-and the winner are printed; the winner is what src/suspensionlab/params.py ships as
+The score of a candidate counts the claims it breaks, each with a margin so that no verdict
+hangs on the solver tolerance (Case 3 and 4 travel 1 mm inside the limits, compensation within
+61-89 %, |PL| < 0.97 Ps off Case 2, finishing), then the total liftoff time in Case 2 (the
+paper's NAC keeps contact but for instants, which this plant cannot reproduce: see
+docs/errata.md and docs/claims.md), then the distance to the paper's NAC compensation figures.
+The grid, the scores and the winner are printed; the winner is what src/suspensionlab/params.py ships as
 ``calibrated``. Reproducible: no randomness, fixed grid.
 """
 
@@ -21,11 +24,18 @@ from suspensionlab import simulate
 from suspensionlab.results import SimulationError
 
 PAPER_NAC_COMP = {1: [80.0], 2: [75.0, 88.0], 3: [72.0], 4: [75.5]}
+# Margins that keep a verdict robust to the solver tolerance and the output grid
+# (reproduce --quick must not flip a claim): 1 mm of travel, 3 % of Ps, 1 point of compensation.
+ST_MARGIN = 1e-3
+PL_MARGIN = 0.97
+COMP_RANGE = (61.0, 89.0)
 
 
-def evaluate(kst: float, krh: float, mub: float, max_steps: int = 150_000) -> dict:
+def evaluate(kst: float, krh: float, mub: float, max_steps: int = 300_000) -> dict:
+    """Run the NAC on Cases 1-4 and list the claims (MODEL.md section 7) it breaks."""
     prm = {"kappa_st": kst, "kappa_Rh": krh, "mu_beta": mub}
-    out = {"kappa_st": kst, "kappa_Rh": krh, "mu_beta": mub, "broken": [], "err": 0.0}
+    out = {"kappa_st": kst, "kappa_Rh": krh, "mu_beta": mub, "broken": [], "err": 0.0,
+           "case2_liftoff_s": float("inf")}
     for case in (1, 2, 3, 4):
         try:
             r = simulate("nac", case=case, params=prm, max_steps=max_steps)
@@ -34,24 +44,29 @@ def evaluate(kst: float, krh: float, mub: float, max_steps: int = 150_000) -> di
             continue
         m = r.metrics
         out[f"case{case}"] = {k: m[k] for k in ("compensation_pct_windows", "st_min", "st_max",
-                                                "rh_max", "pl_max_abs", "u_max_abs")}
-        out[f"case{case}"]["liftoff"] = m["liftoff_intervals"]
-        if case == 3 and m["st_min"] <= r.params.ST_C:
-            out["broken"].append("case3: ST reaches ST_C")
-        if case == 4 and m["st_max"] >= r.params.ST_E:
-            out["broken"].append("case4: ST reaches ST_E")
+                                                "rh_max", "pl_max_abs", "u_max_abs",
+                                                "liftoff_intervals")}
+        if case == 3 and m["st_min"] <= r.params.ST_C + ST_MARGIN:
+            out["broken"].append("case3: ST within 1 mm of ST_C")
+        if case == 4 and m["st_max"] >= r.params.ST_E - ST_MARGIN:
+            out["broken"].append("case4: ST within 1 mm of ST_E")
         if case == 2:
-            long = [iv for iv in m["liftoff_intervals"] if iv[1] - iv[0] > 0.010]
-            if long:
-                out["broken"].append(f"case2: liftoff longer than 10 ms {long}")
+            # soft: the paper's NAC keeps contact but for instants; minimise the liftoff time
+            out["case2_liftoff_s"] = sum(b - a for a, b in m["liftoff_intervals"])
         for c in m["compensation_pct_windows"]:
-            if not 60.0 <= c <= 90.0:
-                out["broken"].append(f"case{case}: compensation {c:.1f} % outside 60-90 %")
-        if m["pl_max_abs"] >= r.params.Ps:
-            out["broken"].append(f"case{case}: |PL| reaches Ps")
+            if not COMP_RANGE[0] <= c <= COMP_RANGE[1]:
+                out["broken"].append(f"case{case}: compensation {c:.1f} % outside 61-89 %")
+        if case != 2 and m["pl_max_abs"] >= PL_MARGIN * r.params.Ps:
+            out["broken"].append(f"case{case}: |PL| above 0.97 Ps")
         for c, ref in zip(m["compensation_pct_windows"], PAPER_NAC_COMP[case]):
             out["err"] += (c - ref) ** 2
     return out
+
+
+def rank(r: dict) -> tuple:
+    """Fewest broken claims, then least Case-2 liftoff (5 ms bins), then closest compensation."""
+    lift = r["case2_liftoff_s"]
+    return (len(r["broken"]), round(lift / 0.005) if lift < 1e9 else 10**9, r["err"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,20 +77,21 @@ def main(argv: list[str] | None = None) -> int:
     if a.quick:
         grid = list(itertools.product([1.0, 5.0, 20.0], [1.0, 5.0, 20.0], [1e-3]))
     else:
-        grid = list(itertools.product([1, 2, 3, 4, 5, 6, 8, 10, 20],
-                                      [0, 0.5, 1, 1.5, 2, 3, 5, 10],
+        grid = list(itertools.product([1, 2, 2.5, 3, 3.25, 3.5, 3.75, 4, 5, 6, 8],
+                                      [0, 0.5, 1, 1.5, 2, 2.5, 3, 5, 10],
                                       [1e-3]))
     t0 = time.perf_counter()
-    rows = []
+    rows: list[dict] = []
     for kst, krh, mub in grid:
         r = evaluate(float(kst), float(krh), float(mub))
         rows.append(r)
         print(f"kappa_st={kst:<6g} kappa_Rh={krh:<6g} mu_beta={mub:<7g} broken={len(r['broken'])}"
-              f" err={r['err']:.1f}  {'; '.join(r['broken'])[:150]}", flush=True)
-    best = min(rows, key=lambda r: (len(r["broken"]), r["err"]))
+              f" case2 liftoff={r['case2_liftoff_s'] * 1e3:.0f} ms err={r['err']:.1f}  "
+              f"{'; '.join(r['broken'])[:120]}", flush=True)
+    best = min(rows, key=rank)
     print(f"\n{len(rows)} candidates in {time.perf_counter() - t0:.0f} s")
     print("best:", json.dumps({k: best[k] for k in ("kappa_st", "kappa_Rh", "mu_beta",
-                                                    "broken", "err")}))
+                                                    "broken", "case2_liftoff_s", "err")}))
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)

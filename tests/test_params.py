@@ -1,6 +1,7 @@
 import math
 
 import pytest
+from pydantic import ValidationError
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -60,7 +61,7 @@ def test_relations_checked():
 
 def test_immutable():
     p = Params()
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="frozen"):
         p.ms = 3.0  # type: ignore[misc]
 
 

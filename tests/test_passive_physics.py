@@ -85,6 +85,16 @@ def test_numba_and_scipy_agree_passive(n):
     assert np.max(np.abs(a.ST - b.ST)) < 1e-6 * np.max(np.abs(b.ST))
 
 
+@pytest.mark.parametrize("system,n", [("nac", 1), ("nac", 2), ("nac", 3), ("nac", 4),
+                                      ("annc", 3)])
+def test_numba_and_scipy_agree_closed_loop(system, n):
+    a = simulate(system, case=n, rtol=1e-8)
+    b = simulate(system, case=n, rtol=1e-8, backend="scipy")
+    for k in ("max_abs_xs", "st_min", "st_max"):
+        assert a.metrics[k] == pytest.approx(b.metrics[k], rel=1e-6), k
+    assert np.max(np.abs(a.ST - b.ST)) < 1e-6 * np.max(np.abs(b.ST))
+
+
 MECHANICAL = ("max_abs_xs", "st_min", "st_max", "rh_max", "tire_load_ratio_max", "rms_accel",
               "st_oscillation", "compensation_pct")
 

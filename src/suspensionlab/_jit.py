@@ -15,8 +15,9 @@ from __future__ import annotations
 import hashlib
 import os
 import types
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numba
 from numba.core import config as _nb_config

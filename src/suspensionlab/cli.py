@@ -6,7 +6,6 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -26,7 +25,7 @@ def _fail(msg: str) -> None:
     raise typer.Exit(2)
 
 
-def _load(params: Optional[Path]) -> Params:
+def _load(params: Path | None) -> Params:
     if params is None:
         return Params()
     try:
@@ -47,7 +46,7 @@ def _fmt(v) -> str:
 
 
 @app.command()
-def params(params: Optional[Path] = typer.Option(None, "--params", help="TOML overrides"),
+def params(params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
            json_out: bool = typer.Option(False, "--json", help="print JSON only")) -> None:
     """Print every parameter with its value, unit and evidence label."""
     prm = _load(params)
@@ -65,12 +64,12 @@ def params(params: Optional[Path] = typer.Option(None, "--params", help="TOML ov
 
 
 @app.command()
-def run(case: Optional[int] = typer.Option(None, "--case", help="road Case 1-4"),
-        road: Optional[Path] = typer.Option(None, "--road", help="CSV road (t [s], xr [m])"),
+def run(case: int | None = typer.Option(None, "--case", help="road Case 1-4"),
+        road: Path | None = typer.Option(None, "--road", help="CSV road (t [s], xr [m])"),
         system: str = typer.Option("nac", "--system", help="passive, nac or annc"),
         t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
-        params: Optional[Path] = typer.Option(None, "--params", help="TOML overrides"),
-        out: Optional[Path] = typer.Option(None, "--out", help="write series and a plot here"),
+        params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
+        out: Path | None = typer.Option(None, "--out", help="write series and a plot here"),
         json_out: bool = typer.Option(False, "--json", help="print only the metrics JSON"),
         dt_out: float = typer.Option(1e-3, "--dt-out", help="output grid spacing, s"),
         rtol: float = typer.Option(1e-6, "--rtol", help="relative tolerance"),

@@ -5,7 +5,8 @@ Every integrator lands exactly on the road's breakpoints (never steps across a w
 limits its step to ``max_step`` (a bump that starts from rest is otherwise stepped over: at
 rest the error estimate is zero) and writes the state on the user's uniform output grid
 through the Dormand-Prince continuous extension (4th order). The status codes are:
-0 finished, 1 non-finite or diverged state (beyond ``xlim``), 2 step size underflow, 3 too many steps.
+0 finished, 1 non-finite or diverged state (beyond ``xlim``), 2 step size underflow,
+3 too many steps.
 """
 
 from __future__ import annotations
@@ -17,6 +18,11 @@ import numpy as np
 from ._jit import pure, specialise
 
 OK, NONFINITE, UNDERFLOW, TOO_MANY = 0, 1, 2, 3
+
+# The templates below call these globals; `Compiled` binds them to one system's compiled
+# right-hand side and output function (`_jit.specialise`), one cached copy per system.
+RHS = None
+OUTPUTS = None
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9

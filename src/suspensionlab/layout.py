@@ -41,7 +41,7 @@ def rbf_centers_widths(prm: Params) -> tuple[np.ndarray, np.ndarray]:
 
 def pack(prm: Params, filtered: bool = True) -> np.ndarray:
     """The parameter vector of the compiled right-hand sides."""
-    p = np.zeros(N_P)
+    p = np.zeros(N_P_EXT)
     for idx, name in ((MS, "ms"), (MU, "mu"), (KS, "Ks"), (CS, "Cs"), (KT, "Kt"), (CT, "Ct"),
                       (G, "g"), (PS, "Ps"), (BETA_E, "beta_e"), (CD, "Cd"), (VT, "Vt"),
                       (AP, "Ap"), (CTP, "Ctp"), (RHO, "rho"), (TAU_V, "tau_v"), (KU, "Ku"),
@@ -68,3 +68,6 @@ def pack(prm: Params, filtered: bool = True) -> np.ndarray:
     p[RBF_B:RBF_B + N_INPUTS] = widths
     assert np.all(np.isfinite(p)) and math.isfinite(p[B3])
     return p
+
+U_EXT = N_P  # valve current (mA) held by a sampled-data controller, read by the open-loop plant
+N_P_EXT = N_P + 1

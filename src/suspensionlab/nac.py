@@ -11,11 +11,20 @@ import numpy as np
 
 from ._jit import jit
 from .backstepping import control_law
-from .filter import psi_derivs
 from .landing_tire import landing_rate, road_holding_ratio, x9
-from .layout import (BETA_MAX, BETA_MIN, CH, CV, FILTERED, GAMMA2, GAMMA3, GAMMA4, MU_BETA,
-                     N_NODES, SIGMA2, SIGMA3, SIGMA4, W_STATIC)
-from .plant import contact_force, plant_rhs, saturate_current, suspension_force, tire_force
+from .layout import (
+    BETA_MAX,
+    BETA_MIN,
+    CH,
+    CV,
+    FILTERED,
+    GAMMA2,
+    MU_BETA,
+    N_NODES,
+    SIGMA2,
+    W_STATIC,
+)
+from .plant import contact_force, plant_rhs, saturate_current, tire_force
 from .road import road_eval
 
 XF, XL, W0, BETA_HAT = 6, 7, 8, 23
@@ -47,6 +56,26 @@ def clipped_beta(bh, p):
 
 
 @jit
+def controller_rates(x, X, cl, h, p, dx):
+    """Rates of the controller's own states, written to dx[6:24]: filter (15), landing tire
+    (13), weight laws with sigma-modification (35, 49) and the projected beta_hat law (50)."""
+    u = cl[0]
+    dx[XF] = cl[12]
+    dx[XL] = landing_rate(x[XL], X[8], p)
+    for i in range(3):
+        gam = p[GAMMA2 + i]
+        sig = p[SIGMA2 + i]
+        z = cl[2 + i]
+        for j in range(N_NODES):
+            k = W0 + i * N_NODES + j
+            dx[k] = gam * (z * h[j] - sig * x[k])
+    rate = p[MU_BETA] * cl[4] * u
+    if (x[BETA_HAT] >= p[BETA_MAX] and rate > 0.0) or (x[BETA_HAT] <= p[BETA_MIN] and rate < 0.0):
+        rate = 0.0
+    dx[BETA_HAT] = rate
+
+
+@jit
 def _evaluate(t, ts, x, p, road, dx, X, h, g):
     """Closed-loop right-hand side; returns the control-law tuple and the road and tire data."""
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
@@ -57,21 +86,7 @@ def _evaluate(t, ts, x, p, road, dx, X, h, g):
     cl = control_law(X, x[W0:W0 + 3 * N_NODES], bh, p, h, g)
     u = cl[0]
     plant_rhs(x, u, xr, vr, p, dx)
-    dx[XF] = cl[12]
-    dx[XL] = landing_rate(x[XL], X[8], p)
-    # weight laws with sigma-modification (35, 49)
-    for i in range(3):
-        gam = p[GAMMA2 + i]
-        sig = p[SIGMA2 + i]
-        z = cl[2 + i]
-        for j in range(N_NODES):
-            k = W0 + i * N_NODES + j
-            dx[k] = gam * (z * h[j] - sig * x[k])
-    # projected beta_hat law (50)
-    rate = p[MU_BETA] * cl[4] * u
-    if (x[BETA_HAT] >= p[BETA_MAX] and rate > 0.0) or (x[BETA_HAT] <= p[BETA_MIN] and rate < 0.0):
-        rate = 0.0
-    dx[BETA_HAT] = rate
+    controller_rates(x, X, cl, h, p, dx)
     return cl, xr, vr, f_dt, rh
 
 
@@ -118,6 +133,3 @@ def initial_state(beta_hat0: float) -> np.ndarray:
     x0[BETA_HAT] = beta_hat0
     return x0
 
-
-# silence "imported but unused" for helpers re-exported for the discrete controller
-__all__ = ["rhs", "outputs", "initial_state", "suspension_force", "psi_derivs", "FILTERED"]

@@ -74,14 +74,16 @@ class Params(BaseModel):
     Csf: float = _p(0.01, "m/s", "assumed", "Stribeck velocity", gt=0, le=10)
     v_eps: float = _p(5e-3, "m/s", "assumed",
                       "velocity scale of the smoothed sign tanh(v/v_eps) in eq. 5", gt=0, le=1)
-    dp_eps: float = _p(1e3, "Pa", "assumed",
-                       "pressure scale that smooths sgn(dP) sqrt(|dP|) of eq. 9 near dP = 0",
+    dp_eps: float = _p(1e4, "Pa", "assumed",
+                       "pressure scale (0.1 % of Ps) that smooths sgn(dP) sqrt(|dP|) of eq. 9 "
+                       "near dP = 0; metrics change < 1e-3 between 1e4 and 1e5 Pa",
                        gt=0, le=1e6)
     P_relief: float | None = _p(None, "Pa", "assumed",
                                 "cross-port relief cracking pressure; None: no relief valve",
                                 gt=0)
-    K_relief: float = _p(1e-11, "m^3/(s Pa)", "assumed",
-                         "relief-valve flow gain above its cracking pressure", gt=0, le=1e-3)
+    K_relief: float = _p(1e-9, "m^3/(s Pa)", "assumed",
+                         "relief-valve flow gain above its cracking pressure (1 L/s at 10 bar "
+                         "over cracking)", gt=0, le=1e-3)
     u_max_mA: float | None = _p(None, "mA", "assumed",
                                 "valve current saturation; None: unsaturated, as in the paper",
                                 gt=0)
@@ -97,8 +99,12 @@ class Params(BaseModel):
     n1: float = _p(0.004, "m", "paper", "phi scale", gt=0, le=10)
     n2: float = _p(1e-5, "m", "paper", "phi offset", ge=-10, le=10)
     kappa_w: float = _p(0.7, "-", "paper", "landing-tire activation ratio", gt=0, lt=1)
-    kappa_st: float = _p(5.0, "1/s", "calibrated", "filter gain on psi(ST)", ge=0, le=1e4)
-    kappa_Rh: float = _p(5.0, "1/s", "calibrated", "filter gain on phi(XL)", ge=0, le=1e4)
+    kappa_st: float = _p(3.5, "1/s", "calibrated",
+                         "filter gain on psi(ST) (scripts/calibrate.py, docs/calibration.json)",
+                         ge=0, le=1e4)
+    kappa_Rh: float = _p(2.0, "1/s", "calibrated",
+                         "filter gain on phi(XL) (scripts/calibrate.py, docs/calibration.json)",
+                         ge=0, le=1e4)
     # --- adaptive backstepping (eqs. 26-50) ---
     c1: float = _p(200.0, "1/s", "paper", "backstepping gain, step 1", gt=0, le=1e6)
     c2: float = _p(201.0, "1/s", "paper", "backstepping gain, step 2", gt=0, le=1e6)
@@ -110,7 +116,8 @@ class Params(BaseModel):
     sigma2: float = _p(0.000108, "-", "paper", "sigma-modification, step 2", ge=0, le=1e6)
     sigma3: float = _p(0.00095, "-", "paper", "sigma-modification, step 3", ge=0, le=1e6)
     sigma4: float = _p(0.0097, "-", "paper", "sigma-modification, step 4", ge=0, le=1e6)
-    mu_beta: float = _p(1e-3, "-", "calibrated", "adaptation gain of beta_hat (eq. 50)",
+    mu_beta: float = _p(1e-3, "-", "calibrated",
+                        "adaptation gain of beta_hat (eq. 50); no claim depends on it",
                         ge=0, le=1e9)
     Ch: float = _p(1e-6, "1/Pa", "paper", "pressure scaling X3 = Ch PL", gt=0)
     Cv: float = _p(1e5, "1/m^2", "paper", "valve-area scaling X4 = Cv Av", gt=0)
@@ -127,7 +134,7 @@ class Params(BaseModel):
         None, "scaled", "assumed", "explicit 9 RBF widths, overriding rbf_range")
 
     @model_validator(mode="after")
-    def _check_relations(self) -> "Params":
+    def _check_relations(self) -> Params:
         if not self.Ku_min <= self.Ku_max:
             raise ValueError(f"Ku_min ({self.Ku_min}) must be <= Ku_max ({self.Ku_max})")
         if not self.ST_C < self.m2 <= 0 <= self.m3 < self.ST_E:
@@ -173,7 +180,7 @@ class Params(BaseModel):
         return 2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho) * self.Ch / (
             self.Vt * self.Cv)
 
-    def replace(self, **changes: Any) -> "Params":
+    def replace(self, **changes: Any) -> Params:
         """A validated copy with some fields changed."""
         return type(self).model_validate({**self.model_dump(), **changes})
 

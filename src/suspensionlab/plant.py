@@ -9,8 +9,33 @@ from __future__ import annotations
 import math
 
 from ._jit import jit
-from .layout import (AP, BETA_E, CD, CS, CSF, CT, CTP, DP_EPS, FC0, FS0, K_RELIEF, KS, KT, KU,
-                     MS, MU, P_RELIEF, PS, RHO, SIGMA_F, TAU_V, U_MAX, V_EPS, VT, W_STATIC)
+from .layout import (
+    AP,
+    BETA_E,
+    CD,
+    CS,
+    CSF,
+    CT,
+    CTP,
+    DP_EPS,
+    FC0,
+    FS0,
+    K_RELIEF,
+    KS,
+    KT,
+    KU,
+    MS,
+    MU,
+    P_RELIEF,
+    PS,
+    RHO,
+    SIGMA_F,
+    TAU_V,
+    U_MAX,
+    V_EPS,
+    VT,
+    W_STATIC,
+)
 
 # plant state indices
 XS, VS, XU, VU, PL, AV = range(6)

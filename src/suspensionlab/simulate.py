@@ -10,7 +10,8 @@ import numpy as np
 from .engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW
 from .params import Params, load_params, make_params
 from .results import Result, SimulationError, SolverStats
-from .road import Road, case as road_case
+from .road import Road
+from .road import case as road_case
 from .systems import get_system
 
 _STATUS = {NONFINITE: "the state diverged (non-finite or beyond 1e6 x its scale)",

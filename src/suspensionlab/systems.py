@@ -3,8 +3,8 @@ outputs) plugged into the same integrators. Add one by registering a :class:`Sys
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -1,0 +1,53 @@
+"""Linear analysis of a closed loop about static equilibrium (used by the errata's evidence).
+
+The Jacobian is taken by central differences of the compiled right-hand side. That is fine for
+analysis; it is never used inside a controller (the controller's Lemma-1 derivatives are exact).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import Params
+from .road import flat
+from .systems import get_system
+
+
+def jacobian(system: str, params: Params | None = None, x: np.ndarray | None = None,
+             rel_step: float = 1e-6) -> np.ndarray:
+    """d(dx/dt)/dx of ``system`` at state x (default: static equilibrium) on a flat road."""
+    s = get_system(system)
+    prm = params or Params()
+    p = s.pack(prm)
+    x0 = s.initial_state(prm) if x is None else np.asarray(x, dtype=float)
+    road = flat().arrays
+    scale = s.state_scale(prm)
+    n = x0.size
+    J = np.empty((n, n))
+    fp = np.empty(n)
+    fm = np.empty(n)
+    for i in range(n):
+        h = rel_step * scale[i]
+        xp = x0.copy()
+        xm = x0.copy()
+        xp[i] += h
+        xm[i] -= h
+        s.compiled.rhs(0.0, 0.0, xp, p, road, fp)
+        s.compiled.rhs(0.0, 0.0, xm, p, road, fm)
+        J[:, i] = (fp - fm) / (2 * h)
+    return J
+
+
+def closed_loop_eigenvalues(system: str, params: Params | None = None) -> np.ndarray:
+    """Eigenvalues (1/s) of the linearised closed loop, fastest first."""
+    ev = np.linalg.eigvals(jacobian(system, params))
+    return ev[np.argsort(-np.abs(ev))]
+
+
+def fastest_mode(system: str, params: Params | None = None) -> tuple[float, float]:
+    """(natural frequency rad/s, damping ratio) of the fastest oscillatory mode."""
+    ev = closed_loop_eigenvalues(system, params)
+    osc = ev[np.abs(ev.imag) > 1e-9]
+    lam = osc[np.argmax(np.abs(osc))]
+    wn = float(abs(lam))
+    return wn, float(-lam.real / wn)

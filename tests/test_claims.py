@@ -1,0 +1,60 @@
+"""The paper's qualitative claims (MODEL.md sections 6-7) as assertions, with the calibrated
+defaults on the unilateral-contact plant. A claim this plant does not reproduce is marked
+xfail(strict=True): it documents the negative result and will flag the day it starts to hold.
+See docs/claims.md for the numbers."""
+
+import pytest
+
+from suspensionlab.claims import evaluate_claims
+
+
+@pytest.fixture(scope="module")
+def claims(cases):
+    return {r["id"]: r for r in evaluate_claims(cases)}
+
+
+HOLDING = ["C1-tire", "C1-tire-osc", "C1-comp", "C1-vs-passive", "C1-st", "C1-st-osc",
+           "C2-annc-lift", "C2-passive-lift", "C2-comp", "C2-st-osc", "C3-nac", "C3-annc",
+           "C4-nac", "C4-annc", "X-annc-comp", "X-nac-comp", "X-passive-below", "X-annc-pl"]
+
+
+@pytest.mark.parametrize("cid", HOLDING)
+def test_claim_holds(claims, cid):
+    assert claims[cid]["holds"], claims[cid]
+
+
+@pytest.mark.xfail(strict=True, reason="Case 2: the NAC lifts off for up to ~40 ms on the "
+                   "pothole; the actuator saturates (|PL| -> Ps) - docs/claims.md")
+def test_case2_nac_keeps_contact(claims):
+    assert claims["C2-nac-contact"]["holds"], claims["C2-nac-contact"]
+
+
+@pytest.mark.xfail(strict=True, reason="Case 2: |PL| reaches 1.4 Ps while the piston pumps "
+                   "against a saturated valve - docs/claims.md")
+def test_nac_pressure_below_supply(claims):
+    assert claims["X-nac-pl"]["holds"], claims["X-nac-pl"]
+
+
+def test_nac_pressure_below_supply_off_case2(cases):
+    for c in (1, 3, 4):
+        assert cases["nac", c].metrics["pl_max_abs"] < cases["nac", c].params.Ps
+
+
+def test_case2_liftoff_is_shorter_with_the_nac(cases):
+    """What does hold in Case 2: the NAC spends less time in the air than passive and ANNC."""
+    air = {s: sum(b - a for a, b in cases[s, 2].metrics["liftoff_intervals"])
+           for s in ("nac", "annc", "passive")}
+    assert air["nac"] < air["passive"] < air["annc"]
+
+
+def test_case1_st_peaks_match_paper(cases):
+    """Case 1 peak travel: the paper prints -0.052 m (NAC) and -0.059 m (ANNC)."""
+    assert cases["nac", 1].metrics["st_min"] == pytest.approx(-0.052, abs=0.002)
+    assert cases["annc", 1].metrics["st_min"] == pytest.approx(-0.059, abs=0.002)
+
+
+def test_every_claim_has_a_row(claims):
+    expected = {"T3-pos", "T3-vel", "C1-tire", "C1-tire-osc", "C1-comp", "C1-vs-passive",
+                "C1-st", "C1-st-osc", "C2-nac-contact", "C2-annc-lift", "C2-passive-lift",
+                "C2-comp", "C2-st-osc", "C3-nac", "C3-annc", "C4-nac", "C4-annc"}
+    assert expected <= set(claims)
