@@ -8,8 +8,8 @@ hangs on the solver tolerance (Case 3 and 4 travel 1 mm inside the limits, compe
 61-89 %, |PL| < 0.97 Ps off Case 2, finishing), then the total liftoff time in Case 2 (the
 paper's NAC keeps contact but for instants, which this plant cannot reproduce: see
 docs/errata.md and docs/claims.md), then the distance to the paper's NAC compensation figures.
-The grid, the scores and the winner are printed; the winner is what src/suspensionlab/params.py ships as
-``calibrated``. Reproducible: no randomness, fixed grid.
+The grid, the scores and the winner are printed; the winner is what
+src/suspensionlab/params.py ships as ``calibrated``. Reproducible: no randomness, fixed grid.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 import math
 
 import pytest
-from pydantic import ValidationError
 from hypothesis import given
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from suspensionlab.params import LABELS, ParameterError, Params, load_params, make_params
 

@@ -65,7 +65,7 @@ def params(params: Path | None = typer.Option(None, "--params", help="TOML overr
 
 @app.command()
 def run(case: int | None = typer.Option(None, "--case", help="road Case 1-4"),
-        road: Path | None = typer.Option(None, "--road", help="CSV road (t [s], xr [m])"),
+        road: Path | None = typer.Option(None, "--road", help="CSV road: columns t (s), xr (m)"),
         system: str = typer.Option("nac", "--system", help="passive, nac or annc"),
         t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
         params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
@@ -121,6 +121,44 @@ def run(case: int | None = typer.Option(None, "--case", help="road Case 1-4"),
                   f"{res.stats.rejected_steps} rejected", highlight=False)
     if out is not None:
         console.print(f"wrote {out}/", highlight=False)
+
+
+@app.command()
+def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
+                                       help="report directory (replaced atomically)"),
+              quick: bool = typer.Option(False, "--quick",
+                                         help="coarser output grid, fewer sweep frequencies"),
+              params: Path | None = typer.Option(None, "--params",
+                                                    help="TOML overrides")) -> None:
+    """Run every experiment of the paper and write the report (figures, tables, claims)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .report import write_report
+
+    prm = _load(params)
+    with Progress(TextColumn("[bold]reproduce[/]"), BarColumn(), TextColumn("{task.description}"),
+                  TimeElapsedColumn(), console=err_console, transient=True) as bar:
+        task = bar.add_task("starting", total=None)
+
+        def step(msg: str) -> None:
+            bar.update(task, advance=1, description=msg)
+
+        try:
+            doc = write_report(out, quick=quick, params=prm, progress=step,
+                               total=lambda n: bar.update(task, total=n))
+        except SimulationError as exc:
+            err_console.print(f"[bold red]simulation failed:[/] {exc}", highlight=False)
+            raise typer.Exit(1) from None
+    t = Table(title=f"suspensionlab reproduce: {sum(c['holds'] for c in doc['claims'])} of "
+                    f"{len(doc['claims'])} claims hold ({doc['_elapsed_s']:.1f} s)")
+    for col in ("claim", "paper", "ours", "verdict"):
+        t.add_column(col, overflow="fold")
+    for c in doc["claims"]:
+        t.add_row(f"{c['id']}: {c['claim']}", c["paper"], c["ours"],
+                  "[green]holds[/]" if c["holds"] else "[red]does not hold[/]")
+    console.print(t)
+    console.print(f"report: {out}/report.html (and report.md, metrics.json, figures/, runs/)",
+                  highlight=False)
 
 
 def main() -> None:  # pragma: no cover
