@@ -13,7 +13,7 @@ def claims(cases):
     return {r["id"]: r for r in evaluate_claims(cases)}
 
 
-HOLDING = ["C1-tire", "C1-tire-osc", "C1-comp", "C1-vs-passive", "C1-st", "C1-st-osc",
+HOLDING = ["T3-pos", "C1-tire", "C1-tire-osc", "C1-comp", "C1-vs-passive", "C1-st", "C1-st-osc",
            "C2-annc-lift", "C2-passive-lift", "C2-comp", "C2-st-osc", "C3-nac", "C3-annc",
            "C4-nac", "C4-annc", "X-annc-comp", "X-nac-comp", "X-passive-below", "X-annc-pl"]
 
@@ -33,6 +33,12 @@ def test_case2_nac_keeps_contact(claims):
                    "against a saturated valve - docs/claims.md")
 def test_nac_pressure_below_supply(claims):
     assert claims["X-nac-pl"]["holds"], claims["X-nac-pl"]
+
+
+@pytest.mark.xfail(strict=True, reason="Table 3: the NAC's velocity tracking error is 16.6 % "
+                   "on Case 1 (paper 13 %, on the unstated road of ref. [37]) - docs/claims.md")
+def test_table3_velocity_error(claims):
+    assert claims["T3-vel"]["holds"], claims["T3-vel"]
 
 
 def test_nac_pressure_below_supply_off_case2(cases):

@@ -20,7 +20,7 @@ H = 1e-30
 
 def _eval(X, w, p):
     h = np.empty(5, dtype=X.dtype)
-    g = np.empty((5, 3), dtype=X.dtype)
+    g = np.empty(15, dtype=X.dtype)
     return law(X, w, 30.0, p, h, g)
 
 
@@ -80,7 +80,7 @@ def test_compiled_equals_plain_python():
     for X in _random_states(rng, 20):
         w = rng.normal(0, 1, 15)
         h = np.empty(5)
-        g = np.empty((5, 3))
+        g = np.empty(15)
         a = control_law(X, w, 30.0, p, h, g)
         b = law(X, w, 30.0, p, h.copy(), g.copy())
         assert np.allclose(a, b, rtol=1e-13, atol=0)

@@ -3,7 +3,6 @@
 import base64
 import json
 import re
-from pathlib import Path
 
 import jsonschema
 import numpy as np

@@ -26,14 +26,15 @@ def jacobian(system: str, params: Params | None = None, x: np.ndarray | None = N
     J = np.empty((n, n))
     fp = np.empty(n)
     fm = np.empty(n)
+    wk = np.empty(s.n_work)
     for i in range(n):
         h = rel_step * scale[i]
         xp = x0.copy()
         xm = x0.copy()
         xp[i] += h
         xm[i] -= h
-        s.compiled.rhs(0.0, 0.0, xp, p, road, fp)
-        s.compiled.rhs(0.0, 0.0, xm, p, road, fm)
+        s.compiled.rhs(0.0, 0.0, xp, p, road, fp, wk)
+        s.compiled.rhs(0.0, 0.0, xm, p, road, fm, wk)
         J[:, i] = (fp - fm) / (2 * h)
     return J
 

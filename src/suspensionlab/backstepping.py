@@ -30,7 +30,7 @@ from .rbf import basis, output, weighted
 def control_law(X, w, beta_hat, p, h, g):
     """The backstepping chain at the scaled state X (9) with weights w (15: W2, W3, W4).
 
-    h (5) and g (5 x 3) are work buffers of X's dtype; on return h holds h(zeta).
+    h (5) and g (15) are work buffers of X's dtype; on return h holds h(zeta).
     Returns (u [mA], z1, z2, z3, z4, alpha1, alpha2, alpha3, dalpha1_c, dalpha2_c,
     dalpha3_c, rho_f, dX5/dt).
     """

@@ -55,7 +55,7 @@ def controller_step(xc, meas, p, dt):
     vr = meas[7]
     X = np.empty(9)
     h = np.empty(N_NODES)
-    g = np.empty((N_NODES, 3))
+    g = np.empty(3 * N_NODES)
     k1 = np.zeros(N_STATES)
     k2 = np.zeros(N_STATES)
     k3 = np.zeros(N_STATES)
@@ -84,7 +84,7 @@ def controller_step(xc, meas, p, dt):
 
 
 @jit
-def open_loop_rhs(t, ts, x, p, road, dx):
+def open_loop_rhs(t, ts, x, p, road, dx, wk):
     """The plant alone (eqs. 1-10) driven by the held current p[U_EXT] (mA)."""
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
     plant_rhs(x, p[U_EXT], xr, vr, p, dx)
@@ -177,7 +177,7 @@ def simulate_sampled(case: int | None = 1, road: Road | None = None, t_end: floa
         t_seg = np.array([t0, t0 + sample_period])
         bps = rd.breakpoints(t_seg[1])
         X, status, tf, xf, st = _OPEN_LOOP.dopri5(x, p, ra, t_seg, bps[bps > t0], rtol, atol,
-                                                  xlim, sample_period, 1e-14, 10**6, _P)
+                                                  xlim, sample_period, 1e-14, 10**6, _P, 1)
         steps += int(st[0])
         if status != OK or not np.all(np.abs(ctrl.state) < 1e12):
             raise SimulationError("sampled loop diverged", float(tf),

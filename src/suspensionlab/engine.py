@@ -49,13 +49,14 @@ _P = np.array([
 ])
 
 
-def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P):
+def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work):
     """Adaptive DP5(4) from t_out[0] to t_out[-1]; returns (X_out, status, t, x, stats)."""
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
     out[0] = x0
     stats = np.zeros(3, dtype=np.int64)  # accepted steps, rejected steps, rhs evaluations
+    wk = np.empty(n_work)
     x = x0.copy()
     k1 = np.empty(n)
     k2 = np.empty(n)
@@ -78,7 +79,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     while t < t_end:
         t_stop = bps[i_bp] if i_bp < bps.shape[0] else t_end
         if need_k1:
-            RHS(t, t + 0.5 * min(h, t_stop - t), x, p, road, k1)
+            RHS(t, t + 0.5 * min(h, t_stop - t), x, p, road, k1, wk)
             stats[2] += 1
             need_k1 = False
         hs = min(h, h_max)
@@ -89,24 +90,24 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
         ts = t + 0.5 * hs
         for i in range(n):
             y[i] = x[i] + hs * _A21 * k1[i]
-        RHS(t + _C2 * hs, ts, y, p, road, k2)
+        RHS(t + _C2 * hs, ts, y, p, road, k2, wk)
         for i in range(n):
             y[i] = x[i] + hs * (_A31 * k1[i] + _A32 * k2[i])
-        RHS(t + _C3 * hs, ts, y, p, road, k3)
+        RHS(t + _C3 * hs, ts, y, p, road, k3, wk)
         for i in range(n):
             y[i] = x[i] + hs * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
-        RHS(t + _C4 * hs, ts, y, p, road, k4)
+        RHS(t + _C4 * hs, ts, y, p, road, k4, wk)
         for i in range(n):
             y[i] = x[i] + hs * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
-        RHS(t + _C5 * hs, ts, y, p, road, k5)
+        RHS(t + _C5 * hs, ts, y, p, road, k5, wk)
         for i in range(n):
             y[i] = x[i] + hs * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i]
                                 + _A65 * k5[i])
-        RHS(t + hs, ts, y, p, road, k6)
+        RHS(t + hs, ts, y, p, road, k6, wk)
         for i in range(n):
             xn[i] = x[i] + hs * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i]
                                  + _B6 * k6[i])
-        RHS(t + hs, ts, xn, p, road, k7)
+        RHS(t + hs, ts, xn, p, road, k7, wk)
         stats[2] += 6
         err = 0.0
         finite = True
@@ -169,13 +170,14 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     return out, OK, t, x, stats
 
 
-def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps):
+def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work):
     """Classical RK4 with step dt, shortened to land on output times and breakpoints."""
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
     out[0] = x0
     stats = np.zeros(3, dtype=np.int64)
+    wk = np.empty(n_work)
     x = x0.copy()
     k1 = np.empty(n)
     k2 = np.empty(n)
@@ -196,16 +198,16 @@ def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps):
             if t + hs >= t_stop - 1e-12 * max(1.0, abs(t_stop)):
                 hs = t_stop - t
             ts = t + 0.5 * hs
-            RHS(t, ts, x, p, road, k1)
+            RHS(t, ts, x, p, road, k1, wk)
             for i in range(n):
                 y[i] = x[i] + 0.5 * hs * k1[i]
-            RHS(t + 0.5 * hs, ts, y, p, road, k2)
+            RHS(t + 0.5 * hs, ts, y, p, road, k2, wk)
             for i in range(n):
                 y[i] = x[i] + 0.5 * hs * k2[i]
-            RHS(t + 0.5 * hs, ts, y, p, road, k3)
+            RHS(t + 0.5 * hs, ts, y, p, road, k3, wk)
             for i in range(n):
                 y[i] = x[i] + hs * k3[i]
-            RHS(t + hs, ts, y, p, road, k4)
+            RHS(t + hs, ts, y, p, road, k4, wk)
             stats[2] += 4
             finite = True
             for i in range(n):
@@ -250,6 +252,7 @@ class Compiled:
 
         f = pure(self.rhs)
         n = x0.shape[0]
+        wk = np.empty(64)
         edges = np.concatenate(([t_out[0]], bps[(bps > t_out[0]) & (bps < t_out[-1])],
                                 [t_out[-1]]))
         out = np.empty((t_out.size, n))
@@ -260,7 +263,7 @@ class Compiled:
 
             def fun(t, y, ts=ts):
                 dy = np.empty(n)
-                f(t, ts, y, p, road, dy)
+                f(t, ts, y, p, road, dy, wk)
                 return dy
 
             mask = (t_out >= a) & (t_out <= b)

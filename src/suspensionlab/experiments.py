@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import sys
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -34,11 +34,11 @@ class Plan:
     workers: int = 2
 
     @classmethod
-    def full(cls) -> "Plan":
+    def full(cls) -> Plan:
         return cls(1e-3, tuple(np.round(np.geomspace(2.0, 120.0, 36), 4)), 8.0)
 
     @classmethod
-    def quick(cls) -> "Plan":
+    def quick(cls) -> Plan:
         return cls(2e-3, tuple(np.round(np.geomspace(2.0, 120.0, 12), 4)), 8.0)
 
 

@@ -29,6 +29,7 @@ from .road import road_eval
 
 XF, XL, W0, BETA_HAT = 6, 7, 8, 23
 N_STATES = 24
+N_WORK = 9 + N_NODES + 3 * N_NODES  # X, h(zeta), d log h / d X1..X3
 STATE_NAMES = ("xs", "vs", "xu", "vu", "PL", "Av", "xf", "XL",
                *(f"W{i}_{j}" for i in (2, 3, 4) for j in range(1, 6)), "beta_hat")
 OUTPUT_NAMES = ("xr", "vr", "F_Dt", "F_contact", "Rh", "ST", "as", "u", "X9", "vf", "rho_f",
@@ -91,22 +92,19 @@ def _evaluate(t, ts, x, p, road, dx, X, h, g):
 
 
 @jit
-def rhs(t, ts, x, p, road, dx):
-    """dx/dt of the closed loop (NAC when p[FILTERED] = 1, ANNC when 0)."""
-    X = np.empty(9)
-    h = np.empty(N_NODES)
-    g = np.empty((N_NODES, 3))
-    _evaluate(t, ts, x, p, road, dx, X, h, g)
+def rhs(t, ts, x, p, road, dx, wk):
+    """dx/dt of the closed loop (NAC when p[FILTERED] = 1, ANNC when 0); wk: N_WORK scratch
+    values the integrator owns, so the hot path allocates nothing."""
+    _evaluate(t, ts, x, p, road, dx, wk[0:9], wk[9:14], wk[14:29])
 
 
 @jit
 def outputs(t, x, p, road, out):
     """Derived signals at t, in the order of OUTPUT_NAMES."""
-    X = np.empty(9)
-    h = np.empty(N_NODES)
-    g = np.empty((N_NODES, 3))
+    wk = np.empty(N_WORK)
+    X = wk[0:9]
     dx = np.empty(N_STATES)
-    cl, xr, vr, f_dt, rh = _evaluate(t, t, x, p, road, dx, X, h, g)
+    cl, xr, vr, f_dt, rh = _evaluate(t, t, x, p, road, dx, X, wk[9:14], wk[14:29])
     out[0] = xr
     out[1] = vr
     out[2] = f_dt

@@ -13,10 +13,11 @@ from .road import road_eval
 STATE_NAMES = ("xs", "vs", "xu", "vu")
 OUTPUT_NAMES = ("xr", "vr", "F_Dt", "F_contact", "Rh", "ST", "as")
 N_STATES = 4
+N_WORK = 1
 
 
 @jit
-def rhs(t, ts, x, p, road, dx):
+def rhs(t, ts, x, p, road, dx, wk):
     """dx/dt of the passive quarter car (eqs. 1-4 without actuator)."""
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
     f_su = suspension_force(x[0], x[1], x[2], x[3], p)

@@ -79,7 +79,7 @@ def valve_flow(av, pl, p):
     """
     s = 1.0 if av > 0.0 else (-1.0 if av < 0.0 else 0.0)
     dp = p[PS] - pl * s
-    return p[CD] * av * dp / (dp * dp + p[DP_EPS] * p[DP_EPS]) ** 0.25 / math.sqrt(p[RHO])
+    return p[CD] * av * dp / math.sqrt(math.sqrt(dp * dp + p[DP_EPS] * p[DP_EPS]) * p[RHO])
 
 
 @jit

@@ -18,7 +18,7 @@ from .layout import N_INPUTS, N_NODES, RBF_B, RBF_C
 
 @jit
 def basis(zeta, p, h, g):
-    """Fill h[j] = h_j(zeta) (eq. 22) and g[j, k] = d log h_j / d zeta_k for k < 3."""
+    """Fill h[j] = h_j(zeta) (eq. 22) and g[3 j + k] = d log h_j / d zeta_k for k < 3."""
     for j in range(N_NODES):
         s = 0.0 * zeta[0]
         for k in range(N_INPUTS):
@@ -26,7 +26,7 @@ def basis(zeta, p, h, g):
             d = zeta[k] - p[RBF_C + j * N_INPUTS + k]
             s += d * d / (2.0 * b * b)
             if k < 3:
-                g[j, k] = -d / (b * b)
+                g[3 * j + k] = -d / (b * b)
         h[j] = np.exp(-s)
 
 
@@ -48,9 +48,9 @@ def weighted(w, off, h, g, p):
     ib3 = 1.0 / (p[RBF_B + 2] * p[RBF_B + 2])
     for j in range(N_NODES):
         wh = w[off + j] * h[j]
-        a1 = g[j, 0]
-        a2 = g[j, 1]
-        a3 = g[j, 2]
+        a1 = g[3 * j]
+        a2 = g[3 * j + 1]
+        a3 = g[3 * j + 2]
         n += wh
         g1 += wh * a1
         g2 += wh * a2

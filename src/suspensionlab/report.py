@@ -16,8 +16,9 @@ import re
 import shutil
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -364,9 +365,10 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
     d = Doc()
     d.h(1, "suspensionlab: the NAC electrohydraulic active suspension, reproduced")
     held = sum(c["holds"] for c in claims)
+    mode = "Quick mode: coarser output grid and fewer sweep frequencies." if quick else ""
     d.p(f"suspensionlab {__version__}. Every experiment of the paper's section 4 on the "
         f"corrected model (`{errata_link}`), {held} of {len(claims)} claims hold; see the "
-        f"closing table. {'Quick mode: coarser output grid and fewer sweep frequencies.' if quick else ''}")
+        f"closing table. {mode}")
     caps = _captions(runs, sweep, claim_by_id)
     d.h(2, "Figures")
     for num in sorted(paths):

@@ -122,9 +122,10 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     if backend == "numba":
         if method == "dopri5":
             X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                                max_step, 1e-12, max_steps, _P)
+                                                max_step, 1e-12, max_steps, _P, sysm.n_work)
         elif method == "rk4":
-            X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps)
+            X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
+                                             sysm.n_work)
         else:
             raise ValueError(f"method must be 'dopri5' or 'rk4' (got {method!r})")
         if status != OK:

@@ -27,6 +27,7 @@ class System:
     initial_state: Callable[[Params], np.ndarray]
     state_scale: Callable[[Params], np.ndarray]
     is_controller: bool
+    n_work: int
 
     @property
     def n_states(self) -> int:
@@ -51,32 +52,24 @@ def _beta_hat0(prm: Params) -> float:
     return 0.5 * (lo + hi)
 
 
-_CL = None
-
-
-def _closed_loop() -> Compiled:
-    global _CL
-    if _CL is None:
-        _CL = Compiled("closed_loop", nac.rhs, nac.outputs)
-    return _CL
-
-
 _PASSIVE = Compiled("passive", passive.rhs, passive.outputs)
-_NAC = _closed_loop()
+_NAC = Compiled("closed_loop", nac.rhs, nac.outputs)  # NAC and ANNC: one compiled loop
 
 SYSTEMS: dict[str, System] = {
     "passive": System("passive", "passive suspension: spring, damper and tire",
                       passive.STATE_NAMES, passive.OUTPUT_NAMES, _PASSIVE,
                       lambda prm: pack(prm), lambda prm: np.zeros(passive.N_STATES),
-                      _passive_scale, False),
+                      _passive_scale, False, passive.N_WORK),
     "nac": System("nac", "NAC: nonlinear filter + landing tire + adaptive RBF backstepping",
                   nac.STATE_NAMES, nac.OUTPUT_NAMES, _NAC,
                   lambda prm: pack(prm, filtered=True),
-                  lambda prm: nac.initial_state(_beta_hat0(prm)), _nac_scale, True),
+                  lambda prm: nac.initial_state(_beta_hat0(prm)), _nac_scale, True,
+                  nac.N_WORK),
     "annc": System("annc", "ANNC: the same adaptive backstepping without the filter (y = xs)",
                    nac.STATE_NAMES, nac.OUTPUT_NAMES, _NAC,
                    lambda prm: pack(prm, filtered=False),
-                   lambda prm: nac.initial_state(_beta_hat0(prm)), _nac_scale, True),
+                   lambda prm: nac.initial_state(_beta_hat0(prm)), _nac_scale, True,
+                  nac.N_WORK),
 }
 
 
