@@ -37,6 +37,8 @@ _COMPILED_MODULES = (
     "backstepping.py",
     "nac.py",
     "engine.py",
+    "batch.py",
+    "discrete.py",
 )
 
 
@@ -74,7 +76,7 @@ def jit(func: Callable | None = None, **kwargs: Any):
     return wrap(func) if func is not None else wrap
 
 
-def specialise(template: Callable, name: str, **bindings: Any):
+def specialise(template: Callable, name: str, parallel: bool = False, **bindings: Any):
     """Compile a copy of ``template`` with some global names bound to other objects.
 
     This is how one integrator source serves every system: the integrator calls a global
@@ -86,7 +88,7 @@ def specialise(template: Callable, name: str, **bindings: Any):
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__
-    return jit(f)
+    return jit(f, parallel=True) if parallel else jit(f)
 
 
 _PURE: dict[int, Callable] = {}

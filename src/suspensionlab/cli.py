@@ -161,5 +161,44 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
                   highlight=False)
 
 
+@app.command()
+def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML)"),
+          out: Path = typer.Option(Path("sweep_out"), "--out", help="results directory"),
+          scheduler: str | None = typer.Option(
+              None, "--scheduler", help="Dask scheduler address; 'inprocess' for no Dask; "
+              "default: a LocalCluster"),
+          workers: int = typer.Option(2, "--workers", help="LocalCluster worker processes")
+          ) -> None:
+    """Monte Carlo / grid sweep from a spec; resumable (rerun with the same --out)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from .sweep import SpecError, run_sweep
+
+    if workers < 1:
+        _fail(f"--workers must be >= 1 (got {workers})")
+    with Progress(TextColumn("[bold]sweep[/]"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("{task.description}"), console=err_console,
+                  transient=True) as bar:
+        task = bar.add_task("planning", total=None)
+
+        def step(msg: str, total: int, done: int) -> None:
+            bar.update(task, total=total, completed=done, description=msg)
+
+        try:
+            summ = run_sweep(spec, out, scheduler=scheduler, workers=workers, progress=step)
+        except SpecError as exc:
+            _fail(str(exc))
+    t = Table(title=f"sweep: {summ['runs']} runs ({out}/runs.parquet)")
+    for col in ("system / road", "finished", "P(liftoff)", "P(travel limit)",
+                "compensation q05-q50-q95 (%)"):
+        t.add_column(col)
+    for k, g in summ["groups"].items():
+        q = g["quantiles"].get("compensation_pct", {})
+        t.add_row(k, f"{g['finished']}/{g['runs']}", _fmt(g["p_liftoff"]),
+                  _fmt(g["p_travel_limit"]),
+                  "-".join(f"{q[x]:.1f}" for x in ("q05", "q50", "q95")) if q else "")
+    console.print(t)
+
+
 def main() -> None:  # pragma: no cover
     app()

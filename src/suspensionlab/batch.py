@@ -1,0 +1,196 @@
+"""Many parameter variants through the same compiled engine, in parallel (Numba ``prange``,
+adaptive steps for each variant): ``simulate_batch``.
+
+Each variant is integrated exactly as :func:`suspensionlab.simulate` integrates it (the same
+compiled DP5(4) of its system), the eight signals the metrics need are kept on the output grid,
+and the metrics are computed by the one definition in :mod:`suspensionlab.metrics`. Memory is
+bounded by processing the variants in blocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numba
+import numpy as np
+
+from . import metrics as _metrics
+from ._jit import specialise
+from .engine import _P, OK
+from .params import ParameterError, Params, make_params
+from .road import Road
+from .simulate import _STATUS, resolve_params, resolve_road
+from .systems import System, get_system
+
+SIGNALS = ("xs", "xr", "ST", "Rh", "F_Dt", "PL", "u", "as")
+
+
+def _batch_template(X0, P, road, t_out, bps, rtol, ATOL, XLIM, h_max, h_min, max_steps, Pm,
+                    n_work, n_outputs, sig_src, sig_idx):
+    """Integrate every variant (row of X0 and P) in parallel; keep the metric signals."""
+    nv = X0.shape[0]
+    n_out = t_out.shape[0]
+    S = np.full((nv, n_out, sig_src.shape[0]), np.nan)
+    status = np.zeros(nv, dtype=np.int64)
+    t_fail = np.zeros(nv)
+    steps = np.zeros(nv, dtype=np.int64)
+    for v in numba.prange(nv):
+        X, st, tf, _xf, stats = DOPRI(X0[v], P[v], road, t_out, bps, rtol, ATOL[v], XLIM[v],
+                                      h_max, h_min, max_steps, Pm, n_work)
+        status[v] = st
+        t_fail[v] = tf
+        steps[v] = stats[0]
+        if st == 0:
+            Y = OUTPUTS_ON_GRID(t_out, X, P[v], road, n_outputs)
+            for k in range(sig_src.shape[0]):
+                for i in range(n_out):
+                    if sig_src[k] == 0:
+                        S[v, i, k] = X[i, sig_idx[k]]
+                    elif sig_src[k] == 1:
+                        S[v, i, k] = Y[i, sig_idx[k]]
+                    else:
+                        S[v, i, k] = 0.0
+    return S, status, t_fail, steps
+
+
+DOPRI = None  # bound per system by specialise
+OUTPUTS_ON_GRID = None
+
+_BATCH: dict[str, Any] = {}
+
+
+def _compiled_batch(sysm: System):
+    key = sysm.compiled.name
+    if key not in _BATCH:
+        _BATCH[key] = specialise(_batch_template, f"batch_{key}", parallel=True,
+                                 DOPRI=sysm.compiled.dopri5,
+                                 OUTPUTS_ON_GRID=sysm.compiled.outputs_on_grid)
+    return _BATCH[key]
+
+
+def _signal_map(sysm: System) -> tuple[np.ndarray, np.ndarray]:
+    src = np.empty(len(SIGNALS), dtype=np.int64)
+    idx = np.zeros(len(SIGNALS), dtype=np.int64)
+    for k, name in enumerate(SIGNALS):
+        if name in sysm.state_names:
+            src[k], idx[k] = 0, sysm.state_names.index(name)
+        elif name in sysm.output_names:
+            src[k], idx[k] = 1, sysm.output_names.index(name)
+        else:
+            src[k] = 2  # not in this system (PL, u of the passive suspension): zero
+    return src, idx
+
+
+def _variant_list(variants) -> list[dict[str, Any]]:
+    try:
+        import pandas as pd
+
+        if isinstance(variants, pd.DataFrame):
+            return [{k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+                    for row in variants.to_dict(orient="records")]
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(variants, Mapping):
+        raise TypeError("variants must be a list of dicts (or a DataFrame), not one dict")
+    out = list(variants)
+    if not all(isinstance(v, Mapping) for v in out):
+        raise TypeError("variants must be a list of dicts of parameter overrides")
+    return [dict(v) for v in out]
+
+
+def validate_variants(variants: Sequence[Mapping[str, Any]], base: Params) -> list[Params]:
+    """Every variant as validated Params; the error names the variant and the field."""
+    out = []
+    for i, v in enumerate(variants):
+        try:
+            out.append(make_params(dict(v), base))
+        except ParameterError as exc:
+            raise ParameterError(f"variant {i}: {exc}") from None
+    return out
+
+
+def simulate_batch(system: str, variants, case: int | None = None, road: Road | None = None,
+                   t_end: float = 3.0, params: Params | dict | None = None,
+                   dt_out: float = 1e-3, rtol: float = 1e-6, max_step: float = 1e-2,
+                   max_steps: int = 2_000_000, block: int = 256, threads: int | None = None):
+    """Run N parameter variants of one system on one road; one metrics row per variant.
+
+    Parameters
+    ----------
+    system : {"passive", "nac", "annc"}
+    variants : list of dict, or pandas.DataFrame
+        Parameter overrides, one dict (or row) per variant, on top of ``params``.
+    case, road, t_end, dt_out, rtol, max_step : as in :func:`suspensionlab.simulate`.
+    block : int
+        Variants integrated together (bounds the memory of the kept signals).
+    threads : int, optional
+        Numba threads (default: all cores).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The overrides of each variant, ``status`` ("ok" or why it stopped), ``t_stop``,
+        ``steps`` and every metric key of :mod:`suspensionlab.metrics` (interval lists are
+        kept as lists, with their total duration in ``<name>_s``).
+
+    Examples
+    --------
+    >>> from suspensionlab import simulate_batch
+    >>> df = simulate_batch("passive", [{"ms": 250.0}, {"ms": 330.0}], case=1)
+    >>> list(df["ms"])
+    [250.0, 330.0]
+    """
+    import pandas as pd
+
+    sysm = get_system(system)
+    base = resolve_params(params)
+    rd = resolve_road(case, road)
+    vlist = _variant_list(variants)
+    if not vlist:
+        raise ValueError("variants is empty: give at least one (an empty dict is the default)")
+    prms = validate_variants(vlist, base)
+    if sysm.is_controller and any(pr.Ct <= 0 for pr in prms):
+        raise ValueError("Ct must be > 0 N s/m for the NAC/ANNC (eq. 13 divides by it)")
+    n_out = int(round(t_end / dt_out)) + 1
+    t_out = np.linspace(0.0, (n_out - 1) * dt_out, n_out)
+    bps = rd.breakpoints(float(t_out[-1]))
+    ra = rd.arrays
+    fn = _compiled_batch(sysm)
+    src, idx = _signal_map(sysm)
+    old_threads = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    rows = []
+    try:
+        for b0 in range(0, len(prms), block):
+            chunk = prms[b0:b0 + block]
+            P = np.stack([sysm.pack(pr) for pr in chunk])
+            X0 = np.stack([sysm.initial_state(pr) for pr in chunk])
+            scale = np.stack([sysm.state_scale(pr) for pr in chunk])
+            ATOL = rtol * scale
+            XLIM = 1e6 * scale * np.where(np.arange(scale.shape[1]) < 8, 1.0, 1e3)
+            S, status, t_fail, steps = fn(X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step,
+                                          1e-12, max_steps, _P, sysm.n_work,
+                                          len(sysm.output_names), src, idx)
+            for j, pr in enumerate(chunk):
+                row: dict[str, Any] = dict(vlist[b0 + j])
+                row["status"] = "ok" if status[j] == OK else _STATUS.get(int(status[j]),
+                                                                          str(status[j]))
+                row["t_stop"] = float(t_fail[j])
+                row["steps"] = int(steps[j])
+                if status[j] == OK:
+                    sig = {name: S[j, :, k] for k, name in enumerate(SIGNALS)}
+                    m = _metrics.compute(t_out, sig, pr.W, pr.ST_C, pr.ST_E,
+                                         rd.amplitude_windows())
+                else:
+                    m = {k: None for k in _metrics.METRIC_KEYS}
+                for k in _metrics.METRIC_KEYS:
+                    row[k] = m[k]
+                for k in ("st_limit_intervals", "liftoff_intervals", "overload_intervals"):
+                    row[f"{k}_s"] = (None if m[k] is None
+                                     else float(sum(b - a for a, b in m[k])))
+                rows.append(row)
+    finally:
+        numba.set_num_threads(old_threads)
+    return pd.DataFrame(rows)
