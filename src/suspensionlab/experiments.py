@@ -35,11 +35,11 @@ class Plan:
 
     @classmethod
     def full(cls) -> Plan:
-        return cls(1e-3, tuple(np.round(np.geomspace(2.0, 120.0, 36), 4)), 8.0)
+        return cls(1e-3, tuple(np.round(np.geomspace(2.0, 120.0, 30), 4)), 6.0)
 
     @classmethod
     def quick(cls) -> Plan:
-        return cls(2e-3, tuple(np.round(np.geomspace(2.0, 120.0, 12), 4)), 8.0)
+        return cls(2e-3, tuple(np.round(np.geomspace(2.0, 120.0, 12), 4)), 6.0)
 
 
 def steady_amplitude(t: np.ndarray, y: np.ndarray, omega: float, t_fit: float) -> float:
@@ -52,9 +52,9 @@ def steady_amplitude(t: np.ndarray, y: np.ndarray, omega: float, t_fit: float) -
 
 def _sweep_point(args: tuple[str, float, float, Params]) -> dict:
     """Steady-state amplitudes at one frequency: settle for ``settle`` s, then fit over
-    max(2 s, 4 periods)."""
+    max(1 s, 2 periods) (a least-squares fit of a clean steady sine needs no more)."""
     system, omega, settle, prm = args
-    window = max(2.0, 4 * 2 * np.pi / omega)
+    window = max(1.0, 2 * 2 * np.pi / omega)
     t_end = settle + window
     res = simulate(system, road=sinusoid(SWEEP_AMPLITUDE, omega), t_end=t_end, params=prm,
                    dt_out=min(2e-3, 2 * np.pi / omega / 40))
