@@ -66,5 +66,40 @@ def main() -> None:
                   f"{sp / warm:>7.0f}", flush=True)
 
 
+def batch_throughput(n: int) -> None:
+    """simulate_batch: NAC variants per second on every core (Case 1, 3 s each)."""
+    import numpy as np
+
+    from suspensionlab import simulate_batch
+
+    variants = [{"Ku": float(k), "ms": float(m)}
+                for k, m in zip(np.linspace(2.75e-6, 3.3e-6, n), np.linspace(260, 320, n))]
+    simulate_batch("nac", variants[:2], case=1)  # compile / load
+    for system in ("passive", "nac"):
+        t0 = time.perf_counter()
+        simulate_batch(system, variants, case=1)
+        dt = time.perf_counter() - t0
+        print(f"simulate_batch {system:8} {n} variants: {dt:.2f} s, {n / dt:.0f} variants/s",
+              flush=True)
+
+
+def reproduce_time(quick: bool) -> None:
+    """Wall time of `suspensionlab reproduce` in a fresh process (cache warm, then empty)."""
+    with tempfile.TemporaryDirectory() as d:
+        for label, cache in (("cached", None), ("empty cache", os.path.join(d, "cache"))):
+            env = dict(os.environ)
+            if cache:
+                env["SUSPENSIONLAB_CACHE_DIR"] = cache
+            cmd = [sys.executable, "-m", "suspensionlab", "reproduce", "--out",
+                   os.path.join(d, "rep")] + (["--quick"] if quick else [])
+            t0 = time.perf_counter()
+            subprocess.run(cmd, env=env, check=True, capture_output=True)
+            print(f"reproduce{' --quick' if quick else ''} ({label}): "
+                  f"{time.perf_counter() - t0:.1f} s", flush=True)
+
+
 if __name__ == "__main__":
     main()
+    batch_throughput(128)
+    reproduce_time(quick=False)
+    reproduce_time(quick=True)

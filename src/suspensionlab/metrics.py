@@ -2,6 +2,17 @@
 
 All interval lists are [t0, t1] pairs in s whose ends are located by linear interpolation
 between output grid points (so to within the output grid).
+
+- ``compensation_pct``: 100 (1 - max|xs| / max|xr|); ``compensation_pct_windows`` the same per
+  road window (each window until the next one starts), e.g. Case 2's bump and pothole.
+- ``st_limit_intervals``: ST <= ST_C or ST >= ST_E (eq. 8).
+- ``rh_max``: the largest signed road-holding ratio Rh = -F_Dt / W (eq. 11).
+- ``liftoff_intervals``: the contact force W + max(F_Dt, -W) is zero (Rh >= 1).
+- ``tire_load_ratio_max``, ``overload_intervals``: max |F_Dt| / W and |F_Dt| > W (eq. 6).
+- ``pl_max_abs`` (Pa), ``u_max_abs`` (mA), ``rms_accel`` (RMS of dvs/dt, m/s^2).
+- ``st_oscillation`` (m): the paper never defines "suspension travel oscillation"; here it is
+  the RMS of ST from the end of the last road window to the end of the run, i.e. what is left
+  ringing once the road input is over (NaN for a road without windows).
 """
 
 from __future__ import annotations

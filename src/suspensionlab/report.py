@@ -87,7 +87,8 @@ class Doc:
                 for r in b[2]:
                     out.append("| " + " | ".join(str(c).replace("|", "/") for c in r) + " |")
             elif b[0] == "fig":
-                out.append(f"![{b[3][:60]}]({b[1]})\n\n*{b[3]}* ([SVG]({b[2]}))")
+                alt = b[3].split(".")[0]
+                out.append(f"![{alt}]({b[1]})\n\n*{b[3]}* ([SVG]({b[2]}))")
         return "\n\n".join(out) + "\n"
 
     def html(self, root: Path, title: str) -> str:
@@ -106,7 +107,7 @@ class Doc:
                             "</table>")
             elif b[0] == "fig":
                 data = base64.b64encode((root / b[1]).read_bytes()).decode()
-                body.append(f'<figure><img alt="{html.escape(b[3][:80])}" '
+                body.append(f'<figure><img alt="{html.escape(b[3].split(".")[0])}" '
                             f'src="data:image/png;base64,{data}"/><figcaption>'
                             f"{_inline(b[3])}</figcaption></figure>")
             elif b[0] == "raw":
