@@ -1,7 +1,7 @@
 """Adaptive RBF-network backstepping (paper eqs. 26-50, corrected per MODEL.md section 5).
 
 Scaled states X = (X1..X9) = (xs, vs, Ch PL, Cv Av, xf, xu, vu, XL, Rh/kappa_w). Design model
-(19) with the known nominal input gains b2, b3 (errata E5; b2 = b3 = 1 is the printed design):
+(19) with the known nominal input gains b2, b3 (errata E14; b2 = b3 = 1 is the printed design):
 
   z1 = X1 - X5                                     (26)
   alpha1 = dX5/dt - c1 z1, dX5/dt = -rho_f (X5 - X6)    (30, corrected)

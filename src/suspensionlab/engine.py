@@ -74,6 +74,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     while i_bp < bps.shape[0] and bps[i_bp] <= t:
         i_bp += 1
     h = min(1e-4, h_max)
+    err_prev = 1e-4
     need_k1 = True
     steps = 0
     while t < t_end:
@@ -152,7 +153,11 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 i_bp += 1
                 need_k1 = True  # the road's formula changes here
                 h = min(hs if hs > 0 else h, 1e-3)
-            fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
+            # PI step control (Hairer's DOPRI5, beta = 0.04): fewer rejections where the
+            # step is limited by stability (the closed loop's 8 krad/s mode) not accuracy
+            fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.17
+                                                         * err_prev ** 0.04))
+            err_prev = max(err, 1e-4)
             if not land:
                 h = hs * fac
             elif fac < 1.0:

@@ -5,7 +5,7 @@ dxf/dt = -rho_f (xf - xu),   rho_f = delta0 + kappa_st psi(ST) + kappa_Rh phi(XL
 psi(ST) (16) is zero on the dead band m2 <= ST <= m3 and grows as the fourth power outside it,
 so psi and its first three derivatives are continuous (the exact Lemma-1 terms of the
 backstepping need psi up to its third derivative). phi(XL) (17) is applied always: XL relaxes
-to 0 outside the landing band, which keeps rho_f continuous (errata E3).
+to 0 outside the landing band, which keeps rho_f continuous (errata E11, E12).
 """
 
 from __future__ import annotations

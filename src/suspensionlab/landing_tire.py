@@ -1,7 +1,7 @@
 """Dynamic landing tire (paper eqs. 12-14; MODEL.md section 3).
 
 The scaled road-holding ratio X9 = Rh / kappa_w (eq. 14) is computed algebraically from the
-signed road-holding ratio Rh = -F_Dt / W (eq. 11) rather than integrated (errata E2). The
+signed road-holding ratio Rh = -F_Dt / W (eq. 11) rather than integrated (errata E10). The
 landing position XL obeys eq. 13 with the stable sign of the zero-dynamics form (65):
 
   dXL/dt = -(Kt/Ct) (XL - kappa_w Xus (min(X9, 1/kappa_w) - 1))   for X9 >= 1

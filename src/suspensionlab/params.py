@@ -124,7 +124,7 @@ class Params(BaseModel):
     design_gains: Literal["nominal", "printed"] = _p(
         "nominal", "-", "corrected",
         "design model of eq. 19: 'nominal' uses the known input gains b2, b3; 'printed' the "
-        "paper's unit gains (errata E5)")
+        "paper's unit gains (errata E14)")
     rbf_range: tuple[float, float, float, float, float, float, float, float, float] = _p(
         DEFAULT_RBF_RANGE, "scaled", "assumed",
         "range of each RBF input X1..X9; centres uniform on [-r, r], widths r (eq. 22)")
@@ -169,7 +169,7 @@ class Params(BaseModel):
 
     @property
     def b2(self) -> float:
-        """Input gain of X3 in dX2 (design model, errata E5): Ap / (ms Ch)."""
+        """Input gain of X3 in dX2 (design model, errata E14): Ap / (ms Ch)."""
         return 1.0 if self.design_gains == "printed" else self.Ap / (self.ms * self.Ch)
 
     @property
@@ -252,15 +252,20 @@ def make_params(overrides: dict[str, Any] | None = None, base: Params | None = N
         raise ParameterError(format_validation_error(err)) from None
 
 
+def read_toml(path: Path, error: type[ValueError], what: str) -> dict[str, Any]:
+    """A TOML file as a dict; a missing or malformed file raises ``error`` naming it."""
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{what} not found: {path}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{path}: not valid TOML: {err}") from None
+
+
 def load_params(path: str | Path, base: Params | None = None) -> Params:
     """Read overrides from a TOML file: top-level keys or a ``[params]`` table."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError(f"parameter file not found: {path}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"{path}: not valid TOML: {err}") from None
+    data = read_toml(path, ParameterError, "parameter file")
     if "params" in data:
         if set(data) != {"params"}:
             raise ParameterError(f"{path}: put every key under [params] or none")

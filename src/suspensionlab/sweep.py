@@ -38,14 +38,13 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .params import ParameterError, Params, make_params
+from .params import ParameterError, Params, make_params, read_toml
 from .results import atomic_write, atomic_write_text
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
@@ -116,12 +115,7 @@ class Spec(BaseModel):
 def load_spec(path: str | Path) -> tuple[Spec, str]:
     """Parse and validate a spec; returns it and its canonical hash."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"spec not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    raw = read_toml(path, SpecError, "spec")
     if raw.get("sweep", {}).get("samples", 1) == 0:
         raise SpecError(f"{path}: sweep.samples is 0: nothing to run (need >= 1)")
     try:

@@ -3,12 +3,12 @@
 With the output held at y = X1 - X5 = 0 the sprung mass rides on the filter output: X1 = X5,
 X2 = dX5/dt = -rho_f (X5 - X6) (eqs. 59-61), and the actuator supplies whatever force that
 takes. What remains is the wheel, the filter and the landing tire (X5, X6, X7, X8, with
-X9 = Rh / kappa_w algebraic, see errata E2). Momentum of the two masses gives the wheel
+X9 = Rh / kappa_w algebraic, see errata E10). Momentum of the two masses gives the wheel
 equation (64) from first principles:
 
     mu dX7/dt = -ms dX2/dt + F_tire,  dX2/dt = d/dt[-rho_f (X5 - X6)]
 
-(errata E8: the printed eq. 64 has the opposite sign on the ms term and a garbled tire term).
+(errata E21: the printed eq. 64 has the opposite sign on the ms term and a garbled tire term).
 """
 
 from __future__ import annotations
