@@ -43,9 +43,9 @@ def evaluate(kst: float, krh: float, mub: float, max_steps: int = 300_000) -> di
             out["broken"].append(f"case{case}: did not finish ({str(exc)[:60]})")
             continue
         m = r.metrics
-        out[f"case{case}"] = {k: m[k] for k in ("compensation_pct_windows", "st_min", "st_max",
-                                                "rh_max", "pl_max_abs", "u_max_abs",
-                                                "liftoff_intervals")}
+        out[f"case{case}"] = {k: m[k] for k in ("st_min", "st_max", "rh_max", "pl_max_abs",
+                                                "u_max_abs", "liftoff_intervals")}
+        out[f"case{case}"]["compensation_pct_windows"] = r.compensation_windows
         if case == 3 and m["st_min"] <= r.params.ST_C + ST_MARGIN:
             out["broken"].append("case3: ST within 1 mm of ST_C")
         if case == 4 and m["st_max"] >= r.params.ST_E - ST_MARGIN:
@@ -53,12 +53,12 @@ def evaluate(kst: float, krh: float, mub: float, max_steps: int = 300_000) -> di
         if case == 2:
             # soft: the paper's NAC keeps contact but for instants; minimise the liftoff time
             out["case2_liftoff_s"] = sum(b - a for a, b in m["liftoff_intervals"])
-        for c in m["compensation_pct_windows"]:
+        for c in r.compensation_windows:
             if not COMP_RANGE[0] <= c <= COMP_RANGE[1]:
                 out["broken"].append(f"case{case}: compensation {c:.1f} % outside 61-89 %")
         if case != 2 and m["pl_max_abs"] >= PL_MARGIN * r.params.Ps:
             out["broken"].append(f"case{case}: |PL| above 0.97 Ps")
-        for c, ref in zip(m["compensation_pct_windows"], PAPER_NAC_COMP[case]):
+        for c, ref in zip(r.compensation_windows, PAPER_NAC_COMP[case]):
             out["err"] += (c - ref) ** 2
     return out
 

@@ -183,8 +183,11 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
                     sig = {name: S[j, :, k] for k, name in enumerate(SIGNALS)}
                     m = _metrics.compute(t_out, sig, pr.W, pr.ST_C, pr.ST_E,
                                          rd.amplitude_windows())
+                    row["compensation_pct_windows"] = _metrics.compensation_windows(
+                        t_out, sig["xs"], sig["xr"], rd.amplitude_windows())
                 else:
                     m = {k: None for k in _metrics.METRIC_KEYS}
+                    row["compensation_pct_windows"] = None
                 for k in _metrics.METRIC_KEYS:
                     row[k] = m[k]
                 for k in ("st_limit_intervals", "liftoff_intervals", "overload_intervals"):

@@ -67,6 +67,7 @@ def evaluate_claims(runs: Runs) -> list[dict[str, Any]]:
     """One row per claim of MODEL.md section 7 (and the physical checks of issue 3)."""
     R = runs
     m = {k: v.metrics for k, v in R.items()}
+    cwin = {k: v.compensation_windows for k, v in R.items()}
     rows = []
     te = tracking_errors(R["nac", 1])
     rows.append(_row("T3-pos", 1, "NAC max position tracking error (Table 3)",
@@ -116,8 +117,8 @@ def evaluate_claims(runs: Runs) -> list[dict[str, Any]]:
     ov_p = m["passive", 2]["overload_intervals"]
     rows.append(_row("C2-passive-lift", 2, "passive exceeds W", "0.57-0.61 s", _fmt_iv(ov_p),
                      bool(ov_p) or m["passive", 2]["rh_max"] >= 1))
-    cw = m["nac", 2]["compensation_pct_windows"]
-    pw = m["passive", 2]["compensation_pct_windows"]
+    cw = cwin["nac", 2]
+    pw = cwin["passive", 2]
     rows.append(_row("C2-comp", 2, "NAC compensation bump / pothole; passive about 60 %",
                      "75 % / 88 %; passive ~60 %",
                      f"{cw[0]:.1f} % / {cw[1]:.1f} %; passive {pw[0]:.0f} % / {pw[1]:.0f} %",
@@ -150,16 +151,16 @@ def evaluate_claims(runs: Runs) -> list[dict[str, Any]]:
                      m["annc", 4]["st_max"] >= R["annc", 4].params.ST_E))
     # issue-level checks across cases
     cases = sorted({c for (_, c) in R})
-    annc_c = [min(m["annc", c]["compensation_pct_windows"]) for c in cases]
+    annc_c = [min(cwin["annc", c]) for c in cases]
     rows.append(_row("X-annc-comp", None, "ANNC compensation above 95 % in every case",
                      "99-99.6 %", ", ".join(f"{v:.1f}" for v in annc_c) + " %",
                      all(v > 95 for v in annc_c)))
-    nac_c = [c for k in cases for c in m["nac", k]["compensation_pct_windows"]]
+    nac_c = [c for k in cases for c in cwin["nac", k]]
     rows.append(_row("X-nac-comp", None, "NAC compensation between 60 % and 90 % in every case",
                      "72-88 %", ", ".join(f"{v:.1f}" for v in nac_c) + " %",
                      all(60 <= v <= 90 for v in nac_c)))
-    below = all(max(m["passive", c]["compensation_pct_windows"])
-                < min(m["nac", c]["compensation_pct_windows"]) for c in cases)
+    below = all(max(cwin["passive", c])
+                < min(cwin["nac", c]) for c in cases)
     rows.append(_row("X-passive-below", None, "passive compensation below the NAC's",
                      "22.5-60 % vs 72-88 %",
                      ", ".join(f"{m['passive', c]['compensation_pct']:.0f}" for c in cases)

@@ -3,8 +3,9 @@
 All interval lists are [t0, t1] pairs in s whose ends are located by linear interpolation
 between output grid points (so to within the output grid).
 
-- ``compensation_pct``: 100 (1 - max|xs| / max|xr|); ``compensation_pct_windows`` the same per
-  road window (each window until the next one starts), e.g. Case 2's bump and pothole.
+- ``compensation_pct``: 100 (1 - max|xs| / max|xr|). The same per road window (each window
+  until the next one starts, e.g. Case 2's bump and pothole) is :func:`compensation_windows`
+  (``Result.compensation_windows``), kept out of the metric dict, whose keys are a contract.
 - ``st_limit_intervals``: ST <= ST_C or ST >= ST_E (eq. 8).
 - ``rh_max``: the largest signed road-holding ratio Rh = -F_Dt / W (eq. 11).
 - ``liftoff_intervals``: the contact force W + max(F_Dt, -W) is zero (Rh >= 1).
@@ -21,10 +22,9 @@ from typing import Any
 
 import numpy as np
 
-METRIC_KEYS = ("max_abs_xs", "max_abs_xr", "compensation_pct", "compensation_pct_windows",
-               "st_min", "st_max", "st_limit_intervals", "rh_max", "liftoff_intervals",
-               "tire_load_ratio_max", "overload_intervals", "pl_max_abs", "u_max_abs",
-               "rms_accel", "st_oscillation")
+METRIC_KEYS = ("max_abs_xs", "max_abs_xr", "compensation_pct", "st_min", "st_max",
+               "st_limit_intervals", "rh_max", "liftoff_intervals", "tire_load_ratio_max",
+               "overload_intervals", "pl_max_abs", "u_max_abs", "rms_accel", "st_oscillation")
 
 
 def intervals(t: np.ndarray, g: np.ndarray) -> list[list[float]]:
@@ -54,6 +54,19 @@ def _cross(ta: float, tb: float, ga: float, gb: float) -> float:
     return ta + (tb - ta) * ga / (ga - gb) if ga != gb else ta
 
 
+def compensation_windows(t: np.ndarray, xs: np.ndarray, xr: np.ndarray,
+                         windows: list[tuple[float, float]]) -> list[float]:
+    """Compensation (%) per road window, each window running until the next one starts."""
+    out = []
+    for i, (a, _b) in enumerate(windows):
+        hi = windows[i + 1][0] if i + 1 < len(windows) else t[-1] + 1.0
+        m = (t >= a) & (t < hi)
+        mr = float(np.max(np.abs(xr[m]))) if m.any() else 0.0
+        out.append(100.0 * (1.0 - float(np.max(np.abs(xs[m]))) / mr) if mr > 0 else
+                   float("nan"))
+    return out
+
+
 def road_end(windows: list[tuple[float, float]], t_end: float) -> float:
     """When the road input ends (last window's end; 0 for a road without windows)."""
     return max((w[1] for w in windows), default=0.0) if windows else 0.0
@@ -67,13 +80,6 @@ def compute(t: np.ndarray, s: dict[str, np.ndarray], W: float, st_c: float, st_e
     max_xs = float(np.max(np.abs(xs)))
     max_xr = float(np.max(np.abs(xr)))
     comp = 100.0 * (1.0 - max_xs / max_xr) if max_xr > 0 else float("nan")
-    comp_w = []
-    for i, (a, _b) in enumerate(windows):
-        hi = windows[i + 1][0] if i + 1 < len(windows) else t[-1] + 1.0
-        m = (t >= a) & (t < hi)
-        mr = float(np.max(np.abs(xr[m]))) if m.any() else 0.0
-        comp_w.append(100.0 * (1.0 - float(np.max(np.abs(xs[m]))) / mr) if mr > 0 else
-                      float("nan"))
     ratio = np.abs(s["F_Dt"]) / W
     t_free = road_end(windows, float(t[-1]))
     free = t >= t_free
@@ -82,7 +88,6 @@ def compute(t: np.ndarray, s: dict[str, np.ndarray], W: float, st_c: float, st_e
         "max_abs_xs": max_xs,
         "max_abs_xr": max_xr,
         "compensation_pct": comp,
-        "compensation_pct_windows": comp_w,
         "st_min": float(np.min(st)),
         "st_max": float(np.max(st)),
         "st_limit_intervals": sorted(intervals(t, st_c - st) + intervals(t, st - st_e)),

@@ -191,7 +191,7 @@ def case_rows(runs: dict, case: int) -> list[list[str]]:
     for s in SYSTEMS:
         m = runs[s, case].metrics
         pap = PAPER.get(case, {}).get(s, {})
-        comp = ", ".join(f"{c:.1f} %" for c in m["compensation_pct_windows"])
+        comp = ", ".join(f"{c:.1f} %" for c in runs[s, case].compensation_windows)
         rows += [
             [s.upper(), "compensation (1 - max|xs|/max|xr|)", comp, pap.get("compensation", "")],
             [s.upper(), "peak |F_Dt| / W", f"{m['tire_load_ratio_max']:.3f} "
@@ -247,9 +247,9 @@ def _captions(runs: dict, sweep: list, claims: dict) -> dict[int, str]:
               "and 2.12-2.13 s. This is the claim the project does not reproduce "
               "(docs/claims.md).",
         11: "Case 2 sprung-mass position. NAC compensation "
-            + " / ".join(f"{x:.1f} %" for x in m["nac", 2]["compensation_pct_windows"])
+            + " / ".join(f"{x:.1f} %" for x in runs["nac", 2].compensation_windows)
             + " (bump / pothole; paper's Figure 11: 75 % / 88 %), passive "
-            + " / ".join(f"{x:.0f} %" for x in m["passive", 2]["compensation_pct_windows"])
+            + " / ".join(f"{x:.0f} %" for x in runs["passive", 2].compensation_windows)
             + " (paper: about 60 %).",
         12: f"Sprung-mass acceleration amplitude at steady state under a "
             f"{SWEEP_AMPLITUDE * 1000:g} mm sinusoidal road. In the 18-50 rad/s band the "
@@ -353,6 +353,7 @@ def _metrics_doc(runs, sweep, claims, prm: Params, plan: Plan, quick: bool) -> d
         "params": {r["name"]: {"value": r["value"], "unit": r["unit"], "label": r["label"]}
                    for r in prm.table()},
         "runs": {f"{s}/case{c}": {"system": s, "case": c, "metrics": runs[s, c].metrics,
+                                  "compensation_pct_windows": runs[s, c].compensation_windows,
                                   "st_decay_pct": st_decay_pct(runs[s, c])}
                  for (s, c) in sorted(runs)},
         "table3": tracking_errors(runs["nac", 1]),

@@ -74,6 +74,12 @@ class Result:
         return _metrics.compute(self.t, self.signals, self.params.W, self.params.ST_C,
                                 self.params.ST_E, self.road.amplitude_windows())
 
+    @cached_property
+    def compensation_windows(self) -> list[float]:
+        """Compensation (%) per road window (Case 2: [bump, pothole]; MODEL.md section 7)."""
+        return _metrics.compensation_windows(self.t, self.signals["xs"], self.signals["xr"],
+                                             self.road.amplitude_windows())
+
     def to_dataframe(self):
         """A pandas DataFrame with one column per signal (SI units, u in mA)."""
         import pandas as pd
