@@ -108,6 +108,10 @@ def run(case: int | None = typer.Option(None, "--case", help="road Case 1-4"),
         res.to_parquet(out / f"{stem}.parquet")
         atomic_write_text(out / f"{stem}_metrics.json", res.metrics_json())
         plot_run(res, out / f"{stem}.png")
+        if "z1" in res.signals:
+            from .figures import plot_controller
+
+            plot_controller(res, out / f"{stem}_controller.png")
     if json_out:
         sys.stdout.write(res.metrics_json() + "\n")
         return
@@ -117,6 +121,16 @@ def run(case: int | None = typer.Option(None, "--case", help="road Case 1-4"),
     for k, v in m.items():
         t.add_row(k, _fmt(v))
     console.print(t)
+    if "z1" in res.signals:
+        import numpy as np
+
+        c = Table(title="controller")
+        c.add_column("signal")
+        c.add_column("peak |.| / range", overflow="fold")
+        for name in ("z1", "z2", "z3", "z4", "W2_norm", "W3_norm", "W4_norm", "rho_f"):
+            c.add_row(name, _fmt(float(np.max(np.abs(res[name])))))
+        c.add_row("beta_hat", f"{res.beta_hat.min():.6g} .. {res.beta_hat.max():.6g}")
+        console.print(c)
     console.print(f"solver: {res.stats.method}, {res.stats.accepted_steps} steps, "
                   f"{res.stats.rejected_steps} rejected", highlight=False)
     if out is not None:

@@ -52,6 +52,41 @@ def plot_run(res: Result, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+def plot_controller(res: Result, path: str | Path) -> Path:
+    """The controller's internals for one run: u, PL, z1..z4, beta_hat, weight norms, rho_f."""
+    t = res.t
+    fig, ax = plt.subplots(3, 2, figsize=(10, 7.5), sharex=True)
+    ax[0, 0].plot(t, res.u, color="tab:red", lw=1.2, label="u")
+    ax[0, 0].set_ylabel("valve current u (mA)")
+    ax[0, 1].plot(t, res.PL / 1e6, color="tab:red", lw=1.2, label="PL")
+    for y in (res.params.Ps, -res.params.Ps):
+        ax[0, 1].axhline(y / 1e6, color="k", ls=":", lw=1)
+    ax[0, 1].set_ylabel("PL (MPa), +-Ps dotted")
+    for i, c in zip(range(1, 5), ("tab:blue", "tab:orange", "tab:green", "tab:purple")):
+        z = res[f"z{i}"]
+        peak = max(float(abs(z).max()), 1e-300)
+        ax[1, 0].plot(t, z / peak, color=c, lw=1, label=f"z{i} / {peak:.2g}")
+    ax[1, 0].set_ylabel("backstepping errors (normalised)")
+    ax[1, 1].plot(t, res.beta_hat, color="tab:brown", lw=1.2, label="beta_hat")
+    lo, hi = res.params.beta_bounds
+    ax[1, 1].axhline(lo, color="k", ls=":", lw=1)
+    ax[1, 1].axhline(hi, color="k", ls=":", lw=1)
+    ax[1, 1].set_ylabel("beta_hat (1/(mA s))")
+    for i, c in zip((2, 3, 4), ("tab:blue", "tab:orange", "tab:green")):
+        ax[2, 0].plot(t, res[f"W{i}_norm"], color=c, lw=1.2, label=f"|W{i}|")
+    ax[2, 0].set_ylabel("RBF weight norms")
+    ax[2, 1].plot(t, res.rho_f, color="tab:red", lw=1.2, label="rho_f")
+    ax[2, 1].set_ylabel("rho_f (1/s)")
+    for a in ax.ravel():
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7, frameon=False)
+    for a in ax[2]:
+        a.set_xlabel("time (s)")
+    fig.suptitle(f"{res.system} controller on {res.road.name}")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 # --- the paper's figures (section 4) -------------------------------------------------------
 
 def _style(ax, xlabel="time (s)"):
