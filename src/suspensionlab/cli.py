@@ -165,11 +165,11 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
             raise typer.Exit(1) from None
     t = Table(title=f"suspensionlab reproduce: {sum(c['holds'] for c in doc['claims'])} of "
                     f"{len(doc['claims'])} claims hold ({doc['_elapsed_s']:.1f} s)")
-    for col in ("claim", "paper", "ours", "verdict"):
-        t.add_column(col, overflow="fold")
+    for col, hi in (("id", 15), ("claim", 34), ("ours", 30), ("holds", 5)):
+        t.add_column(col, no_wrap=True, overflow="ellipsis", max_width=hi)
     for c in doc["claims"]:
-        t.add_row(f"{c['id']}: {c['claim']}", c["paper"], c["ours"],
-                  "[green]holds[/]" if c["holds"] else "[red]does not hold[/]")
+        t.add_row(c["id"], c["claim"], c["ours"],
+                  "[green]yes[/]" if c["holds"] else "[bold red]NO[/]")
     console.print(t)
     console.print(f"report: {out}/report.html (and report.md, metrics.json, figures/, runs/)",
                   highlight=False)

@@ -155,6 +155,12 @@ def errata_html(md: str) -> str:
     return "\n".join(out)
 
 
+def errata_entries(md: str) -> list[tuple[str, str]]:
+    """(id, title) of every errata entry, from its bold lead: ``**E14. Title.**``."""
+    return [(m.group(1), m.group(2).strip().rstrip("."))
+            for m in re.finditer(r"^\*\*(E\d+)\. (.+?)\*\*", md, flags=re.M)]
+
+
 def find_errata() -> Path | None:
     for base in (Path.cwd(), Path(__file__).resolve().parents[2]):
         p = base / "docs" / "errata.md"
@@ -400,6 +406,13 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
     for c in CASES:
         d.h(2, f"Case {c}: {runs['nac', c].road.description}", f"case{c}")
         d.table(["system", "quantity", "ours", "paper"], case_rows(runs, c))
+    if (root / "errata.md").exists():
+        d.h(2, "Departures from the printed paper", "departures")
+        d.p("Every place the implementation departs from the paper's printed text, with the "
+            "printed form, the implemented form and why, is an entry of the errata:")
+        d.table(["entry", "departure"],
+                [[f"[{eid}]({errata_link}#{eid.lower()})", title]
+                 for eid, title in errata_entries((root / "errata.md").read_text())])
     d.h(2, "Claims", "claims")
     d.table(["id", "claim", "paper", "ours", "verdict"],
             [[c["id"], c["claim"], c["paper"], c["ours"],
