@@ -1,0 +1,43 @@
+"""At what sample period does the sampled-data NAC (zero-order hold) stay stable?
+
+    python scripts/sample_rate_study.py [--t-end 1.0]
+
+Runs Case 1 with DiscreteNAC at 1 kHz ... 400 kHz and prints, for each rate, the largest
+deviation of xs from the continuous closed loop and the peak valve current (the continuous
+loop's is printed first). The figures are quoted in docs/numerics.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from suspensionlab import simulate
+from suspensionlab.discrete import simulate_sampled
+from suspensionlab.results import SimulationError
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--t-end", type=float, default=1.0)
+    a = ap.parse_args()
+    ref = simulate("nac", case=1, t_end=a.t_end, rtol=1e-9)
+    print(f"continuous loop: peak u {ref.metrics['u_max_abs']:.3g} mA")
+    print(f"{'rate':>9} {'period':>9} {'max|dxs| (m)':>13} {'peak u (mA)':>12} {'wall':>7}")
+    for ts in (1e-3, 2e-4, 1e-4, 5e-5, 2e-5, 1.25e-5, 1e-5, 5e-6, 2.5e-6):
+        t0 = time.perf_counter()
+        try:
+            r = simulate_sampled(case=1, t_end=a.t_end, sample_period=ts, dt_out=1e-3)
+            k = np.minimum(np.searchsorted(ref.t, r.t - 1e-12), ref.t.size - 1)
+            dev = f"{np.max(np.abs(r.xs - ref.xs[k])):.3g}"
+            u = f"{r.metrics['u_max_abs']:.3g}"
+        except SimulationError as exc:
+            dev, u = "diverged", str(exc)[:30]
+        print(f"{1 / ts / 1e3:>7.0f}k {ts:>9.2e} {dev:>13} {u:>12} "
+              f"{time.perf_counter() - t0:>6.1f}s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
