@@ -1,7 +1,8 @@
 """Calibrate the parameters the paper leaves out (kappa_st, kappa_Rh, mu_beta) against the
 paper's claims (MODEL.md section 7), by an exhaustive grid over the fast simulator.
 
-Run:  python scripts/calibrate.py [--quick]
+Run:  python scripts/calibrate.py [--quick] [--json FILE]
+      python scripts/calibrate.py --sensitivity   # the assumed parameters change no verdict
 
 The score of a candidate counts the claims it breaks, each with a margin so that no verdict
 hangs on the solver tolerance (Case 3 and 4 travel 1 mm inside the limits, compensation within
@@ -21,6 +22,7 @@ import sys
 import time
 
 from suspensionlab import simulate
+from suspensionlab.params import DEFAULT_RBF_RANGE
 from suspensionlab.results import SimulationError
 
 PAPER_NAC_COMP = {1: [80.0], 2: [75.0, 88.0], 3: [72.0], 4: [75.5]}
@@ -69,11 +71,48 @@ def rank(r: dict) -> tuple:
     return (len(r["broken"]), round(lift / 0.005) if lift < 1e9 else 10**9, r["err"])
 
 
+SENSITIVITY = {
+    "RBF ranges x0.5": {"rbf_range": tuple(0.5 * r for r in DEFAULT_RBF_RANGE)},
+    "RBF ranges x2": {"rbf_range": tuple(2.0 * r for r in DEFAULT_RBF_RANGE)},
+    "Ku = Ku_min": {"Ku": 2.72e-6},
+    "Ku = Ku_max": {"Ku": 3.33e-6},
+    "no actuator friction": {"Fc0": 0.0, "Fs0": 0.0, "sigma_f": 0.0},
+    "friction x5": {"Fc0": 100.0, "Fs0": 50.0, "sigma_f": 250.0},
+    "mu_beta = 0": {"mu_beta": 0.0},
+    "mu_beta = 0.1": {"mu_beta": 0.1},
+}
+
+
+def sensitivity() -> None:
+    """Do the assumed parameters drive any verdict? Every claim under each variation."""
+    from suspensionlab.claims import evaluate_claims
+
+    def verdicts(extra):
+        runs = {(s, c): simulate(s, case=c, params=extra)
+                for s in ("nac", "annc", "passive") for c in (1, 2, 3, 4)}
+        return runs, {r["id"]: r["holds"] for r in evaluate_claims(runs)}
+
+    _, ref = verdicts({})
+    print(f"defaults: {sum(ref.values())} of {len(ref)} claims hold")
+    for name, extra in SENSITIVITY.items():
+        runs, v = verdicts(extra)
+        flips = [k for k in v if v[k] != ref[k]]
+        lo = [round(b - a, 3) for a, b in runs["nac", 2].metrics["liftoff_intervals"]]
+        print(f"{name:22} holds {sum(v.values())}/{len(v)}  flipped: {flips or 'none'}  "
+              f"C3 min ST {runs['nac', 3].metrics['st_min']:.4f}  C4 max ST "
+              f"{runs['nac', 4].metrics['st_max']:.4f}  C2 liftoffs {lo} s", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="a 3 x 3 x 1 grid")
     ap.add_argument("--json", help="write every candidate's evaluation here")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="instead: show that the assumed parameters change no verdict")
     a = ap.parse_args(argv)
+    if a.sensitivity:
+        sensitivity()
+        return 0
     if a.quick:
         grid = list(itertools.product([1.0, 5.0, 20.0], [1.0, 5.0, 20.0], [1e-3]))
     else:

@@ -64,3 +64,18 @@ def test_every_claim_has_a_row(claims):
                 "C1-st", "C1-st-osc", "C2-nac-contact", "C2-annc-lift", "C2-passive-lift",
                 "C2-comp", "C2-st-osc", "C3-nac", "C3-annc", "C4-nac", "C4-annc"}
     assert expected <= set(claims)
+
+
+@pytest.mark.parametrize("extra", [
+    {"rbf_range": (0.1, 1.0, 10.0, 2.0, 0.1, 0.1, 2.0, 0.02, 2.0)},  # RBF ranges x2
+    {"Fc0": 100.0, "Fs0": 50.0, "sigma_f": 250.0},  # friction x5
+    {"Ku": 2.72e-6},
+])
+def test_verdicts_do_not_depend_on_assumed_parameters(claims, extra):
+    """The assumed parameters (not in the paper) must not drive a conclusion."""
+    from suspensionlab.simulate import simulate
+
+    runs = {(s, c): simulate(s, case=c, params=extra) for s in ("nac", "annc", "passive")
+            for c in (1, 2, 3, 4)}
+    varied = {r["id"]: r["holds"] for r in evaluate_claims(runs)}
+    assert varied == {k: v["holds"] for k, v in claims.items()}
