@@ -74,8 +74,8 @@ def batch_throughput(n: int) -> None:
 
     variants = [{"Ku": float(k), "ms": float(m)}
                 for k, m in zip(np.linspace(2.75e-6, 3.3e-6, n), np.linspace(260, 320, n))]
-    simulate_batch("nac", variants[:2], case=1)  # compile / load
     for system in ("passive", "nac"):
+        simulate_batch(system, variants[:2], case=1)  # compile / load, not timed
         t0 = time.perf_counter()
         simulate_batch(system, variants, case=1)
         dt = time.perf_counter() - t0

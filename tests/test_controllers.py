@@ -49,6 +49,10 @@ def test_zero_dynamics_bounded_under_case2():
     t, Z = simulate_zero_dynamics(case(2), t_end=3.0)
     assert np.all(np.isfinite(Z))
     assert np.max(np.abs(Z[:, 1])) < 0.2  # xu bounded
+    prm = Params()
+    xr, vr = case(2)(t)
+    x9 = (prm.Kt * (Z[:, 1] - xr) + prm.Ct * (Z[:, 2] - vr)) / prm.W / prm.kappa_w
+    assert np.max(np.abs(x9)) < 10  # X9 = Rh / kappa_w (algebraic) bounded too
     assert np.max(np.abs(Z[-1])) < 0.01 * np.max(np.abs(Z))  # and decaying after the road
 
 
