@@ -116,9 +116,9 @@ def test_sigkill_midway_then_resume(tmp_path):
            "--scheduler", "inprocess"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     manifest = out / "manifest.json"
-    deadline = time.time() + 120
+    deadline = time.monotonic() + 120  # a guard against a hung child, not a speed check
     done = 0
-    while time.time() < deadline and proc.poll() is None:
+    while proc.poll() is None and time.monotonic() < deadline:
         try:
             done = len(json.loads(manifest.read_text())["done"])
         except (FileNotFoundError, json.JSONDecodeError):

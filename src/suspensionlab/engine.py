@@ -152,7 +152,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             if land:
                 i_bp += 1
                 need_k1 = True  # the road's formula changes here
-                h = min(hs if hs > 0 else h, 1e-3)
+                h = min(h, 1e-3)  # restart gently: the road acceleration may jump here
             # PI step control (Hairer's DOPRI5, beta = 0.04): fewer rejections where the
             # step is limited by stability (the closed loop's 8 krad/s mode) not accuracy
             fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.17

@@ -9,7 +9,7 @@ import numpy as np
 
 from .engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW
 from .params import Params, load_params, make_params
-from .results import Result, SimulationError, SolverStats
+from .results import BASE_COLUMNS, Result, SimulationError, SolverStats
 from .road import Road
 from .road import case as road_case
 from .systems import get_system
@@ -142,18 +142,14 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
 
 
 def build_result(sysm, rd: Road, prm: Params, t_out, X, Y, stats) -> Result:
+    """A Result from the states X and outputs Y on the grid t_out; the base columns first,
+    then (for controllers) their internal states and signals."""
     sig: dict[str, Any] = {"t": t_out}
     for i, name in enumerate(sysm.state_names):
         sig[name] = X[:, i]
     for i, name in enumerate(sysm.output_names):
         sig[name] = Y[:, i]
-    for name in ("PL", "Av", "u"):
+    for name in ("PL", "Av", "u"):  # the passive suspension has no actuator
         sig.setdefault(name, np.zeros_like(t_out))
-    extra = ()
-    if sysm.is_controller:
-        extra = tuple(n for n in (*sysm.state_names, *sysm.output_names)
-                      if n not in sig or n not in
-                      ("t", "xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr", "F_Dt",
-                       "F_contact", "Rh", "ST", "u", "as"))
-        extra = tuple(dict.fromkeys(extra))
+    extra = tuple(n for n in sig if n not in BASE_COLUMNS) if sysm.is_controller else ()
     return Result(sysm.name, rd, prm, sig, stats, extra)
