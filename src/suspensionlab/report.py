@@ -48,8 +48,8 @@ PAPER = {
 ERRATA_LINKS = {
     "Vt": "E1", "Ct": "E2", "design_gains": "E14", "Ku": "E9", "sigma_f": "E8", "Fc0": "E8",
     "Fs0": "E8", "Csf": "E8", "v_eps": "E8", "dp_eps": "E5", "kappa_st": "E20",
-    "kappa_Rh": "E20", "mu_beta": "E20", "rbf_range": "E20", "P_relief": "E24",
-    "u_max_mA": "E24",
+    "kappa_Rh": "E20", "mu_beta": "E20", "rbf_range": "E20", "P_relief": "E25",
+    "u_max_mA": "E25",
 }
 
 
