@@ -165,10 +165,19 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
             raise typer.Exit(1) from None
     t = Table(title=f"suspensionlab reproduce: {sum(c['holds'] for c in doc['claims'])} of "
                     f"{len(doc['claims'])} claims hold ({doc['_elapsed_s']:.1f} s)")
-    for col, hi in (("id", 15), ("claim", 34), ("ours", 30), ("holds", 5)):
-        t.add_column(col, no_wrap=True, overflow="ellipsis", max_width=hi)
+    # fit any terminal (80 columns too): 13 columns of borders and padding, fixed id and
+    # verdict widths, the rest shared by the claim and our figures, cut with an ellipsis
+    rest = max(24, min(console.width, 110) - 13 - 15 - 5)
+    widths = {"id": 15, "claim": rest // 2, "ours": rest - rest // 2, "holds": 5}
+
+    def cut(text: str, n: int) -> str:
+        return text if len(text) <= n else text[:n - 1] + "…"
+
+    for col, n in widths.items():
+        t.add_column(col, no_wrap=True, width=n)
     for c in doc["claims"]:
-        t.add_row(c["id"], c["claim"], c["ours"],
+        t.add_row(cut(c["id"], 15), cut(c["claim"], widths["claim"]),
+                  cut(c["ours"], widths["ours"]),
                   "[green]yes[/]" if c["holds"] else "[bold red]NO[/]")
     console.print(t)
     console.print(f"report: {out}/report.html (and report.md, metrics.json, figures/, runs/)",
