@@ -138,6 +138,7 @@ def fig_tire_force(runs: dict, case: int):
     ax.axhline(-W, color="k", ls=":", lw=1)
     ax.set_ylabel("dynamic tire force F_Dt (N)")
     _style(ax)
+    ax.legend(loc="lower right", fontsize=8, frameon=True, framealpha=0.9)
     _window(ax, runs["nac", case])
     return fig
 

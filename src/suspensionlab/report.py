@@ -188,6 +188,9 @@ def _clean(x: Any) -> Any:
     return x
 
 
+_NAME = {"nac": "NAC", "annc": "ANNC", "passive": "passive"}
+
+
 def _iv(iv: list) -> str:
     return ", ".join(f"{a:.3f}-{b:.3f}" for a, b in iv) or "none"
 
@@ -199,20 +202,20 @@ def case_rows(runs: dict, case: int) -> list[list[str]]:
         pap = PAPER.get(case, {}).get(s, {})
         comp = ", ".join(f"{c:.1f} %" for c in runs[s, case].compensation_windows)
         rows += [
-            [s.upper(), "compensation (1 - max|xs|/max|xr|)", comp, pap.get("compensation", "")],
-            [s.upper(), "peak |F_Dt| / W", f"{m['tire_load_ratio_max']:.3f} "
+            [_NAME[s], "compensation (1 - max|xs|/max|xr|)", comp, pap.get("compensation", "")],
+            [_NAME[s], "peak |F_Dt| / W", f"{m['tire_load_ratio_max']:.3f} "
              f"({100 * (1 - m['tire_load_ratio_max']):.0f} % below W)", pap.get("tire", "")],
-            [s.upper(), "liftoff intervals (s)", _iv(m["liftoff_intervals"]),
+            [_NAME[s], "liftoff intervals (s)", _iv(m["liftoff_intervals"]),
              pap.get("liftoff", "")],
-            [s.upper(), "|F_Dt| > W intervals (s)", _iv(m["overload_intervals"]),
+            [_NAME[s], "|F_Dt| > W intervals (s)", _iv(m["overload_intervals"]),
              pap.get("overload", "")],
-            [s.upper(), "ST min / max (m)", f"{m['st_min']:.4f} / {m['st_max']:.4f}",
+            [_NAME[s], "ST min / max (m)", f"{m['st_min']:.4f} / {m['st_max']:.4f}",
              pap.get("st", "")],
-            [s.upper(), "ST at a limit (s)", _iv(m["st_limit_intervals"]), ""],
-            [s.upper(), "ST decay after the road (%)", f"{st_decay_pct(runs[s, case]):.0f}", ""],
-            [s.upper(), "max |PL| / Ps, peak u (mA)",
+            [_NAME[s], "ST at a limit (s)", _iv(m["st_limit_intervals"]), ""],
+            [_NAME[s], "ST decay after the road (%)", f"{st_decay_pct(runs[s, case]):.0f}", ""],
+            [_NAME[s], "max |PL| / Ps, peak u (mA)",
              f"{m['pl_max_abs'] / runs[s, case].params.Ps:.2f}, {m['u_max_abs']:.3g}", ""],
-            [s.upper(), "RMS sprung acceleration (m/s^2)", f"{m['rms_accel']:.3f}", ""],
+            [_NAME[s], "RMS sprung acceleration (m/s^2)", f"{m['rms_accel']:.3f}", ""],
         ]
     return rows
 
@@ -237,7 +240,7 @@ def _captions(runs: dict, sweep: list, claims: dict) -> dict[int, str]:
            f"paper's Figure 6 reports 0.01 m/s (13 %) at 1.15 and 1.25 s.",
         7: "Case 1 dynamic tire force against the static load W. No system reaches W (as in "
            "the paper's Figure 7); peaks are "
-           + ", ".join(f"{s.upper()} {100 * (1 - m[s, 1]['tire_load_ratio_max']):.0f} %"
+           + ", ".join(f"{_NAME[s]} {100 * (1 - m[s, 1]['tire_load_ratio_max']):.0f} %"
                        for s in SYSTEMS) + " below W (paper: 68, 48, 69 %).",
         8: f"Case 1 sprung-mass position. Compensation NAC "
            f"{m['nac', 1]['compensation_pct']:.1f} %, ANNC "
