@@ -24,6 +24,9 @@ A spec::
     dist = "grid"
     values = [800.0, 1000.0, 1200.0]
 
+    [base]                      # optional: fixed overrides for every run
+    u_max_mA = 40.0
+
 The variants are drawn once (NumPy's PCG64 from ``seed``, parameters in name order, normal
 draws by SciPy's truncated normal), validated before any work starts, and split into chunks
 of ``chunk_size``; each chunk is one Dask task that runs :func:`simulate_batch`. The driver
