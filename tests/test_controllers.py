@@ -120,3 +120,15 @@ def test_divergence_reports_time_and_state():
         simulate("nac", case=2, max_steps=200)
     with pytest.raises(ValueError, match="Ct must be > 0"):
         simulate("nac", road=flat(), params={"Ct": 0.0})
+
+
+def test_unfinishable_runs_refused_up_front():
+    """The printed Vt (errata E1) would need ~7e10 explicit steps: refused at once, with the
+    reason, instead of grinding through max_steps."""
+    with pytest.raises(ValueError, match=r"fastest mode is 8\.\d+e\+10 rad/s"):
+        simulate("nac", case=1, params={"Vt": 135.4e-13})
+    with pytest.raises(ValueError, match=r"rk4 with dt = 0\.001 s is unstable"):
+        simulate("nac", case=1, method="rk4", dt=1e-3)
+    r = simulate("nac", case=1, method="rk4", dt=1e-4)  # inside the limit: runs
+    assert r.metrics["compensation_pct"] == pytest.approx(
+        simulate("nac", case=1).metrics["compensation_pct"], rel=1e-3)

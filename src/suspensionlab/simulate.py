@@ -50,6 +50,28 @@ def _check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float, dt
         raise ValueError(f"rtol must be in [1e-13, 0.1] (got {rtol})")
 
 
+# |h lambda| limits on the imaginary axis: DP5(4) about 3.3, classical RK4 2.8
+_STABILITY = {"dopri5": 3.3, "rk4": 2.8}
+
+
+def _check_stability(system: str, prm: Params, t_end: float, method: str, dt: float,
+                     max_steps: int) -> None:
+    """Refuse up front a run an explicit integrator cannot finish: the linearised loop's
+    fastest mode fixes the largest stable step (e.g. the printed Vt puts it at 8e10 rad/s)."""
+    from .analysis import closed_loop_eigenvalues
+
+    lam = float(np.max(np.abs(closed_loop_eigenvalues(system, prm))))
+    limit = _STABILITY.get(method, 3.3)
+    if method == "rk4" and lam * dt > limit:
+        raise ValueError(f"rk4 with dt = {dt:g} s is unstable: the loop's fastest mode is "
+                         f"{lam:.3g} rad/s, so dt must be < {limit / lam:.3g} s")
+    if method == "dopri5" and t_end * lam / limit > max_steps:
+        raise ValueError(f"the loop's fastest mode is {lam:.3g} rad/s: an explicit integrator "
+                         f"needs at least {t_end * lam / limit:.3g} steps for {t_end:g} s "
+                         f"(max_steps = {max_steps}); check Vt and the design gains "
+                         "(docs/errata.md E1, E14)")
+
+
 def simulate(system: str = "nac", case: int | None = None, road: Road | None = None,
              t_end: float = 3.0, params: Params | dict | str | Path | None = None,
              dt_out: float = 1e-3, method: Literal["dopri5", "rk4"] = "dopri5",
@@ -102,6 +124,8 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     if sysm.is_controller and prm.Ct <= 0:
         raise ValueError("Ct must be > 0 N s/m for the NAC/ANNC: the landing tire (eq. 13) "
                          "divides by it")
+    if sysm.is_controller and backend == "numba":
+        _check_stability(sysm.name, prm, t_end, method, dt, max_steps)
     n_out = int(round(t_end / dt_out)) + 1
     t_out = np.linspace(0.0, (n_out - 1) * dt_out, n_out)
     p = sysm.pack(prm)
