@@ -117,7 +117,7 @@ def test_divergence_reports_time_and_state():
     with pytest.raises(SimulationError, match=r"diverged .*at t = 0\.5\d* s; state: xs="):
         simulate("nac", case=2, params={"kappa_Rh": 200.0}, max_steps=300_000)
     with pytest.raises(SimulationError, match=r"too many steps at t = .* s; state: xs="):
-        simulate("nac", case=2, max_steps=200)
+        simulate("nac", case=2, max_steps=8_000)  # Case 2 needs ~37 000
     with pytest.raises(ValueError, match="Ct must be > 0"):
         simulate("nac", road=flat(), params={"Ct": 0.0})
 
