@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from suspensionlab import simulate
+from suspensionlab.experiments import steady_amplitude
 from suspensionlab.params import Params
 from suspensionlab.road import case, flat, sinusoid
 
@@ -53,13 +54,6 @@ def _linear_passive(prm):
                   [ks / mu, cs / mu, -(ks + kt) / mu, -(cs + ct) / mu]])
     B = np.array([[0, 0], [0, 0], [0, 0], [kt / mu, ct / mu]])
     return control.ss(A, B, np.array([[1, 0, 0, 0]]), np.zeros((1, 2)))
-
-
-def steady_amplitude(t, y, omega, t_fit):
-    m = t >= t_fit
-    M = np.column_stack([np.sin(omega * t[m]), np.cos(omega * t[m]), np.ones(m.sum())])
-    c = np.linalg.lstsq(M, y[m], rcond=None)[0]
-    return np.hypot(c[0], c[1])
 
 
 @pytest.mark.parametrize("omega", [3.0, 8.0, 20.0, 50.0, 70.0, 120.0])

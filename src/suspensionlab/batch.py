@@ -20,7 +20,7 @@ from ._jit import specialise
 from .engine import _P, OK
 from .params import ParameterError, Params, make_params
 from .road import Road
-from .simulate import _STATUS, resolve_params, resolve_road
+from .simulate import _STATUS, output_grid, resolve_params, resolve_road
 from .systems import System, get_system
 
 SIGNALS = ("xs", "xr", "ST", "Rh", "F_Dt", "PL", "u", "as")
@@ -152,8 +152,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     prms = validate_variants(vlist, base)
     if sysm.is_controller and any(pr.Ct <= 0 for pr in prms):
         raise ValueError("Ct must be > 0 N s/m for the NAC/ANNC (eq. 13 divides by it)")
-    n_out = int(round(t_end / dt_out)) + 1
-    t_out = np.linspace(0.0, (n_out - 1) * dt_out, n_out)
+    t_out = output_grid(t_end, dt_out)
     bps = rd.breakpoints(float(t_out[-1]))
     ra = rd.arrays
     fn = _compiled_batch(sysm)
@@ -167,9 +166,9 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
             chunk = prms[b0:b0 + block]
             P = np.stack([sysm.pack(pr) for pr in chunk])
             X0 = np.stack([sysm.initial_state(pr) for pr in chunk])
-            scale = np.stack([sysm.state_scale(pr) for pr in chunk])
-            ATOL = rtol * scale
-            XLIM = 1e6 * scale * np.where(np.arange(scale.shape[1]) < 8, 1.0, 1e3)
+            tol = [sysm.tolerances(pr, rtol) for pr in chunk]
+            ATOL = np.stack([a for a, _ in tol])
+            XLIM = np.stack([x for _, x in tol])
             S, status, t_fail, steps = fn(X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step,
                                           1e-12, max_steps, _P, sysm.n_work,
                                           len(sysm.output_names), src, idx)

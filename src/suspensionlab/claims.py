@@ -37,7 +37,7 @@ def st_decay_pct(r: Result) -> float:
 
 
 def tire_oscillation(r: Result) -> float:
-    t_free = road_end(r.road.amplitude_windows(), float(r.t[-1]))
+    t_free = road_end(r.road.amplitude_windows())
     m = r.t >= t_free
     return float(np.sqrt(np.mean((r.F_Dt[m] / r.params.W) ** 2)))
 

@@ -25,7 +25,7 @@ from .landing_tire import road_holding_ratio
 from .layout import N_NODES, U_EXT, pack
 from .nac import BETA_HAT, N_STATES, W0, clipped_beta, controller_rates, scaled_state
 from .params import Params
-from .plant import N_PLANT, plant_rhs, saturate_current, tire_force
+from .plant import N_PLANT, plant_rhs, tire_force
 from .road import Road, road_eval
 from .road import case as road_case
 from .simulate import build_result, resolve_params
@@ -87,22 +87,10 @@ def controller_step(xc, meas, p, dt):
 def open_loop_rhs(t, ts, x, p, road, dx, wk):
     """The plant alone (eqs. 1-10) driven by the held current p[U_EXT] (mA)."""
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
-    plant_rhs(x, p[U_EXT], xr, vr, p, dx)
+    plant_rhs(x, p[U_EXT], tire_force(x[2], x[3], xr, vr, p), p, dx)
 
 
-@jit
-def open_loop_outputs(t, x, p, road, out):
-    xr, vr = road_eval(t, t, road[0], road[1], road[2], road[3])
-    dx = np.empty(N_PLANT)
-    f_dt, _ = plant_rhs(x, p[U_EXT], xr, vr, p, dx)
-    out[0] = xr
-    out[1] = vr
-    out[2] = f_dt
-    out[3] = saturate_current(p[U_EXT], p)
-    out[4] = dx[1]
-
-
-_OPEN_LOOP = Compiled("open_loop", open_loop_rhs, open_loop_outputs)
+_OPEN_LOOP = Compiled("open_loop", open_loop_rhs)  # the sampled loop's outputs are the NAC's
 
 
 class DiscreteNAC:
@@ -157,9 +145,7 @@ def simulate_sampled(case: int | None = 1, road: Road | None = None, t_end: floa
     n = int(round(t_end / sample_period))
     every = 1 if dt_out is None else max(1, int(round(dt_out / sample_period)))
     sysm = get_system("nac" if filtered else "annc")
-    scale = sysm.state_scale(prm)[:N_PLANT]
-    atol = rtol * scale
-    xlim = 1e6 * scale
+    atol, xlim = (v[:N_PLANT] for v in sysm.tolerances(prm, rtol))
     ra = rd.arrays
     x = np.zeros(N_PLANT)
     xs_all = np.empty((n // every + 1, N_STATES))

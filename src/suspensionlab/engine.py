@@ -242,13 +242,14 @@ def _outputs_on_grid(t_out, X, p, road, n_outputs):
 class Compiled:
     """The compiled integrators and output evaluator of one system."""
 
-    def __init__(self, name: str, rhs, outputs):
+    def __init__(self, name: str, rhs, outputs=None):
         self.name = name
         self.rhs = rhs
         self.outputs = outputs
         self.dopri5 = specialise(_dopri5, f"dopri5_{name}", RHS=rhs)
         self.rk4 = specialise(_rk4, f"rk4_{name}", RHS=rhs)
-        self.outputs_on_grid = specialise(_outputs_on_grid, f"outputs_{name}", OUTPUTS=outputs)
+        self.outputs_on_grid = (None if outputs is None else
+                                specialise(_outputs_on_grid, f"outputs_{name}", OUTPUTS=outputs))
 
     def scipy(self, x0, p, road, t_out, bps, rtol, atol, max_step, method="RK45"):
         """Reference: SciPy's solve_ivp on the plain-Python right-hand side, segment by segment

@@ -5,13 +5,15 @@ dxf/dt = -rho_f (xf - xu),   rho_f = delta0 + kappa_st psi(ST) + kappa_Rh phi(XL
 psi(ST) (16) is zero on the dead band m2 <= ST <= m3 and grows as the fourth power outside it,
 so psi and its first three derivatives are continuous (the exact Lemma-1 terms of the
 backstepping need psi up to its third derivative). phi(XL) (17) is applied always: XL relaxes
-to 0 outside the landing band, which keeps rho_f continuous (errata E11, E12).
+to 0 outside the landing band, which keeps rho_f continuous (errata E11, E12). rho_f itself
+is formed where psi's derivatives are needed too: the control law (backstepping.py) and the
+zero dynamics.
 """
 
 from __future__ import annotations
 
 from ._jit import jit
-from .layout import DELTA0, KAPPA_RH, KAPPA_ST, M1, M2, M3, M4, N1, N2
+from .layout import M1, M2, M3, M4, N1, N2
 
 
 @jit
@@ -35,9 +37,3 @@ def phi(xl, p):
     r = (xl + p[N2]) / p[N1]
     r2 = r * r
     return r2 * r2
-
-
-@jit
-def rho_f(st, xl, p):
-    """Filter bandwidth rho_f = delta0 + kappa_st psi(ST) + kappa_Rh phi(XL), 1/s (eq. 15)."""
-    return p[DELTA0] + p[KAPPA_ST] * psi_derivs(st, p)[0] + p[KAPPA_RH] * phi(xl, p)

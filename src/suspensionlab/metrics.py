@@ -67,9 +67,9 @@ def compensation_windows(t: np.ndarray, xs: np.ndarray, xr: np.ndarray,
     return out
 
 
-def road_end(windows: list[tuple[float, float]], t_end: float) -> float:
+def road_end(windows: list[tuple[float, float]]) -> float:
     """When the road input ends (last window's end; 0 for a road without windows)."""
-    return max((w[1] for w in windows), default=0.0) if windows else 0.0
+    return max((w[1] for w in windows), default=0.0)
 
 
 def compute(t: np.ndarray, s: dict[str, np.ndarray], W: float, st_c: float, st_e: float,
@@ -81,7 +81,7 @@ def compute(t: np.ndarray, s: dict[str, np.ndarray], W: float, st_c: float, st_e
     max_xr = float(np.max(np.abs(xr)))
     comp = 100.0 * (1.0 - max_xs / max_xr) if max_xr > 0 else float("nan")
     ratio = np.abs(s["F_Dt"]) / W
-    t_free = road_end(windows, float(t[-1]))
+    t_free = road_end(windows)
     free = t >= t_free
     st_osc = float(np.sqrt(np.mean(st[free] ** 2))) if free.sum() > 1 else float("nan")
     return {

@@ -86,7 +86,7 @@ def _evaluate(t, ts, x, p, road, dx, X, h, g):
     bh = clipped_beta(x[BETA_HAT], p)
     cl = control_law(X, x[W0:W0 + 3 * N_NODES], bh, p, h, g)
     u = cl[0]
-    plant_rhs(x, u, xr, vr, p, dx)
+    plant_rhs(x, u, f_dt, p, dx)
     controller_rates(x, X, cl, h, p, dx)
     return cl, xr, vr, f_dt, rh
 

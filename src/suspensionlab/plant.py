@@ -98,14 +98,14 @@ def saturate_current(u, p):
 
 
 @jit
-def plant_rhs(x, u, xr, vr, p, dx):
-    """Right-hand side of the six plant states for valve current u (mA); writes dx[0:6].
+def plant_rhs(x, u, f_dt, p, dx):
+    """Right-hand side of the six plant states for valve current u (mA) and the dynamic tire
+    force f_dt of eq. 4 (computed once by the caller, who needs it for Rh too); writes dx[0:6].
 
     Sprung mass (1):   ms dvs/dt = -F_su - F_f + Ap PL
     Unsprung mass (2): mu dvu/dt =  F_su + F_f - Ap PL + max(F_Dt, -W)
     Pressure (9):      Vt/(2 beta_e) dPL/dt = Q - Ap (vs - vu) - Ctp PL  (- relief flow)
     Valve (10):        tau_v dAv/dt = -Av + Ku u
-    Returns (F_Dt, tire force on the wheel), N.
     """
     xs = x[XS]
     vs = x[VS]
@@ -115,7 +115,6 @@ def plant_rhs(x, u, xr, vr, p, dx):
     av = x[AV]
     f_su = suspension_force(xs, vs, xu, vu, p)
     f_f = friction_force(vs - vu, p)
-    f_dt = tire_force(xu, vu, xr, vr, p)
     f_c = contact_force(f_dt, p)
     f_act = p[AP] * pl
     dx[XS] = vs
@@ -125,4 +124,3 @@ def plant_rhs(x, u, xr, vr, p, dx):
     q = valve_flow(av, pl, p) - relief_flow(pl, p)
     dx[PL] = 2.0 * p[BETA_E] / p[VT] * (q - p[AP] * (vs - vu) - p[CTP] * pl)
     dx[AV] = (-av + p[KU] * saturate_current(u, p)) / p[TAU_V]
-    return f_dt, f_c

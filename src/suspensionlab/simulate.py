@@ -39,6 +39,12 @@ def resolve_road(case: int | None, road: Road | None) -> Road:
     return road_case(1 if case is None else int(case))
 
 
+def output_grid(t_end: float, dt_out: float) -> np.ndarray:
+    """The uniform output grid 0, dt_out, ..., (nearest multiple of dt_out to t_end)."""
+    n_out = int(round(t_end / dt_out)) + 1
+    return np.linspace(0.0, (n_out - 1) * dt_out, n_out)
+
+
 def _check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float, dt: float):
     for name, v in (("t_end", t_end), ("dt_out", dt_out), ("rtol", rtol),
                     ("max_step", max_step), ("dt", dt)):
@@ -126,8 +132,7 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
                          "divides by it")
     if sysm.is_controller and backend == "numba":
         _check_stability(sysm.name, prm, t_end, method, dt, max_steps)
-    n_out = int(round(t_end / dt_out)) + 1
-    t_out = np.linspace(0.0, (n_out - 1) * dt_out, n_out)
+    t_out = output_grid(t_end, dt_out)
     p = sysm.pack(prm)
     x_init = sysm.initial_state(prm)
     for name, value in (x0 or {}).items():
@@ -137,9 +142,7 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
         if not np.isfinite(value):
             raise ValueError(f"x0: {name} must be finite (got {value!r})")
         x_init[sysm.state_names.index(name)] = float(value)
-    scale = sysm.state_scale(prm)
-    atol = (rtol if atol_scale is None else atol_scale) * scale
-    xlim = 1e6 * scale * np.where(np.arange(scale.size) < 8, 1.0, 1e3)
+    atol, xlim = sysm.tolerances(prm, rtol, atol_scale)
     bps = rd.breakpoints(float(t_out[-1]))
     ra = rd.arrays
     comp = sysm.compiled

@@ -33,6 +33,14 @@ class System:
     def n_states(self) -> int:
         return len(self.state_names)
 
+    def tolerances(self, prm: Params, rtol: float, atol_scale: float | None = None):
+        """(atol, xlim) per state: atol = atol_scale (default rtol) x the state's scale; a
+        state beyond xlim (1e6 x its scale; 1e9 for the adaptive states) has diverged."""
+        scale = self.state_scale(prm)
+        atol = (rtol if atol_scale is None else atol_scale) * scale
+        xlim = 1e6 * scale * np.where(np.arange(scale.size) < 8, 1.0, 1e3)
+        return atol, xlim
+
 
 def _passive_scale(prm: Params) -> np.ndarray:
     return np.array([0.01, 0.1, 0.01, 0.1])
