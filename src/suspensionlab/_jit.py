@@ -44,6 +44,7 @@ _COMPILED_MODULES = (
     "engine.py",
     "batch.py",
     "discrete.py",
+    "hardware/ecu.py",
     "controllers/base.py",
     "controllers/nac.py",
     "controllers/skyhook.py",

@@ -1,21 +1,25 @@
-"""The NAC as a sampled-data controller a user can take out of the simulator.
+"""Controllers closed the way an ECU closes them: sampled, late, limited, noisy, estimated.
+
+:func:`simulate_sampled` runs any registered controller (the NAC and every arena baseline)
+in a hardware loop (docs/hardware.md): a sample rate, a computation delay, a valve-current
+limit, sensor noise, ADC and DAC quantisation and a state estimator, every one an option of
+:class:`suspensionlab.hardware.Hardware` with a documented default (the defaults are the
+ideal loop: 100 kHz, true state). At each sample the controller evaluates its compiled law
+(the same one as the continuous closed loop) and integrates its own states over the period
+with the measurements held (RK4 sub-steps of at most ``H_CTRL``); the plant sees the current
+through a zero-order hold.
+
+With the paper's gains the NAC loop has a lightly damped 8.1 krad/s mode that a zero-order
+hold destabilises below about 80 kHz (docs/numerics.md, "Sampled-data NAC"): the valve current
+then limit-cycles at amperes while the body barely moves. Every run is checked for it
+(:func:`suspensionlab.metrics.detect_limit_cycle`, ``Result.limit_cycle``), and a run that
+limit-cycles emits a RuntimeWarning.
+
+:class:`DiscreteNAC` is the NAC as a controller a user can take out of the simulator:
 
 >>> from suspensionlab.discrete import DiscreteNAC
 >>> ctrl = DiscreteNAC()
 >>> u_mA = ctrl.step(dict(xs=0, vs=0, xu=0, vu=0, PL=0, Av=0, xr=0, vr=0), dt=1e-4)
-
-At each sample the controller evaluates the same compiled control law as the continuous
-closed loop (eqs. 26-50) on the measurements, returns the current u (mA), then integrates its
-own states (filter xf, landing tire XL, RBF weights, beta_hat) over the sample period with the
-measurements and u held (RK4 sub-steps of at most 1e-4 s). The plant sees u through a
-zero-order hold.
-
-:func:`simulate_sampled` closes the loop at ``rate_hz`` (default 100 kHz). With the paper's
-gains the loop has a lightly damped 8.1 krad/s mode that a zero-order hold destabilises below
-about 80 kHz (docs/numerics.md, "Sampled-data NAC"): the valve current then limit-cycles at
-amperes while the body barely moves. Every run is checked for it
-(:func:`suspensionlab.metrics.detect_limit_cycle`, ``Result.limit_cycle``), and a run that
-limit-cycles emits a RuntimeWarning.
 """
 
 from __future__ import annotations
@@ -26,14 +30,32 @@ import warnings
 from collections.abc import Mapping
 
 import numpy as np
+from pydantic import ValidationError
 
 from ._jit import jit, specialise
 from .controllers import nac as cnac
+from .controllers.base import N_BASE_OUT
 from .engine import _P, OK, Compiled
+from .hardware import Hardware
+from .hardware import estimator as _est
+from .hardware.ecu import (
+    H_DAC,
+    H_DELAY,
+    H_KALMAN,
+    H_SIGMA,
+    H_UMAX,
+    estimate,
+    kalman_predict,
+    pack_hardware,
+    quantise,
+    read_sensors,
+    valve_model,
+)
+from .hardware.estimator import N_EST
 from .layout import U_EXT, pack
 from .metrics import detect_limit_cycle, road_input_end
 from .params import Params
-from .plant import N_PLANT, plant_rhs, tire_force
+from .plant import N_PLANT, plant_rhs, tire_force, tire_outputs
 from .results import Result
 from .road import Road, road_eval
 from .simulate import (
@@ -50,55 +72,56 @@ MEASUREMENTS = ("xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr")
 N_CTRL = cnac.N_STATES  # xf, XL, 15 weights, beta_hat
 N_STATES = N_PLANT + N_CTRL
 BETA_HAT = N_PLANT + cnac.BETA_HAT
+#: Largest RK4 sub-step of a controller's own states over a sample, s.
+H_CTRL = 1e-4
+#: The columns the hardware loop adds to a system's outputs: the commanded current (before
+#: delay, limit and DAC) and what the estimator told the controller.
+HW_OUTPUTS = ("u_cmd", "xs_hat", "vs_hat", "xu_hat", "vu_hat", "PL_hat", "Av_hat", "xr_hat",
+              "vr_hat")
+N_HW_OUT = len(HW_OUTPUTS)
+
+# bound per controller law by `specialise`
+LAW = None
+SIGNALS = None
+PROJECT = None
+MEASURED = np.ones(8)
+CTRL_STEP = None
 
 
-@jit
-def _law(x, xr, vr, p, dx, X):
-    """The NAC law of :mod:`suspensionlab.controllers.nac` on the full state x (plant, then
-    controller) with the road held at (xr, vr); X (N_WORK values) is its scratch."""
-    y = np.empty(8)
-    for i in range(N_PLANT):
-        y[i] = x[i]
-    y[6] = xr
-    y[7] = vr
-    return cnac.law(0.0, y, x[N_PLANT:], p, dx[N_PLANT:], X)
-
-
-@jit
-def controller_step(xc, meas, p, dt):
-    """One sample: u (mA) from the measurements and the controller state xc, then xc advanced
-    by dt with both held. xc is updated in place; returns u."""
-    x = np.empty(N_STATES)
-    x[:N_PLANT] = meas[:N_PLANT]
-    x[N_PLANT:] = xc
-    xr = meas[6]
-    vr = meas[7]
-    X = np.empty(cnac.N_WORK)
-    k1 = np.zeros(N_STATES)
-    k2 = np.zeros(N_STATES)
-    k3 = np.zeros(N_STATES)
-    k4 = np.zeros(N_STATES)
-    y = x.copy()
-    u = _law(x, xr, vr, p, k1, X)
-    n_sub = max(1, int(math.ceil(dt / 1e-4)))
-    hs = dt / n_sub
-    for _ in range(n_sub):
-        _law(x, xr, vr, p, k1, X)
-        for i in range(N_PLANT, N_STATES):
-            y[i] = x[i] + 0.5 * hs * k1[i]
-        _law(y, xr, vr, p, k2, X)
-        for i in range(N_PLANT, N_STATES):
-            y[i] = x[i] + 0.5 * hs * k2[i]
-        _law(y, xr, vr, p, k3, X)
-        for i in range(N_PLANT, N_STATES):
-            y[i] = x[i] + hs * k3[i]
-        _law(y, xr, vr, p, k4, X)
-        for i in range(N_PLANT, N_STATES):
-            x[i] += hs * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
-    # the beta_hat law is projected: keep the state inside its bounds
-    x[BETA_HAT] = cnac.clipped_beta(x[BETA_HAT], p)
-    xc[:] = x[N_PLANT:]
+def _ctrl_step_template(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt):
+    """One sample of a controller: u (mA) = LAW(t, y, xc) and dxc its rates at the sample,
+    then xc advanced by ts with y held (RK4 sub-steps of at most H_CTRL) and projected."""
+    u = LAW(t, y, xc, p, dxc, wk)
+    nx = xc.shape[0]
+    if nx == 0:
+        return u
+    k1 = dxc.copy()
+    n_sub = max(1, int(math.ceil(ts / H_CTRL - 1e-9)))
+    hs = ts / n_sub
+    for s in range(n_sub):
+        if s > 0:
+            LAW(t, y, xc, p, k1, wk)
+        for i in range(nx):
+            xt[i] = xc[i] + 0.5 * hs * k1[i]
+        LAW(t, y, xt, p, k2, wk)
+        for i in range(nx):
+            xt[i] = xc[i] + 0.5 * hs * k2[i]
+        LAW(t, y, xt, p, k3, wk)
+        for i in range(nx):
+            xt[i] = xc[i] + hs * k3[i]
+        LAW(t, y, xt, p, k4, wk)
+        for i in range(nx):
+            xc[i] += hs * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
+    PROJECT(xc, p)
     return u
+
+
+def _nac_step_template(xc, meas, p, dt):
+    """One sample of the NAC on the measurements (xs, vs, xu, vu, PL, Av, xr, vr)."""
+    n = xc.shape[0]
+    wk = np.empty(cnac.N_WORK)
+    return CTRL_STEP(0.0, meas, xc, p, dt, np.empty(n), wk, np.empty(n), np.empty(n),
+                     np.empty(n), np.empty(n))
 
 
 @jit
@@ -108,7 +131,7 @@ def open_loop_rhs(t, ts, x, p, road, dx, wk):
     plant_rhs(x, p[U_EXT], tire_force(x[2], x[3], xr, vr, p), p, dx)
 
 
-_OPEN_LOOP = Compiled("open_loop", open_loop_rhs)  # the sampled loop's outputs are the NAC's
+_OPEN_LOOP = Compiled("open_loop", open_loop_rhs)  # the sampled loop's outputs are its own
 
 #: The default sample rate of :func:`simulate_sampled`, Hz: above the ~80 kHz the loop needs.
 DEFAULT_RATE_HZ = 100e3
@@ -118,32 +141,88 @@ MAX_SAMPLES = 100_000_000
 PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
-def _sampled_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, atol, xlim, P):
-    """n samples of period ts: at each, u from the controller on the measurements, then the
-    plant integrated over the period with u held. Returns (records every ``every`` samples
-    and at the end, u at every sample, status, samples done, t, plant state, plant steps)."""
-    rec = np.empty((n // every + 1, N_STATES))
+def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, atol, xlim,
+                      xclim, P, hw, kf, seed, n_sig, n_work):
+    """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
+    t_k: read the sensors of the true plant, estimate, compute and step the controller,
+    limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
+    with the applied current held (zero-order hold). Records the states and outputs every
+    ``every`` samples and at the end; returns (states, outputs, applied u per sample,
+    commanded u per sample, status, samples done, t, plant state, plant steps)."""
+    n_xc = xc.shape[0]
+    n_rec = n // every + 1
+    rec = np.empty((n_rec, N_PLANT + n_xc))
+    out = np.empty((n_rec, N_BASE_OUT + n_sig + N_HW_OUT))
     u_all = np.empty(n)
+    ucmd_all = np.empty(n)
     x = x0.copy()
-    meas = np.empty(8)
+    dx = np.zeros(N_PLANT)
+    m = np.zeros(4)
+    y = np.empty(8)
+    yc = np.empty(8)
+    z = np.zeros(N_EST)
+    dxc = np.zeros(n_xc)
+    wk = np.empty(max(1, n_work))
+    k2 = np.empty(n_xc)
+    k3 = np.empty(n_xc)
+    k4 = np.empty(n_xc)
+    xt = np.empty(n_xc)
     t_seg = np.empty(2)
+    d = int(hw[H_DELAY])
+    buf = np.zeros(d + 1)
+    av_hat = 0.0
+    u_app = 0.0
     steps = 0
     i_bp = 0
     k_out = 0
+    if hw[H_SIGMA] + hw[H_SIGMA + 1] + hw[H_SIGMA + 2] + hw[H_SIGMA + 3] > 0.0:
+        np.random.seed(seed)
     w, s, tx, tc = road
-    for k in range(n):
+    for k in range(n + 1):
         t0 = k * ts
-        if k % every == 0:
+        xr, vr = road_eval(t0, t0, w, s, tx, tc)
+        f_dt = tire_force(x[2], x[3], xr, vr, p_plant)
+        plant_rhs(x, u_app, f_dt, p_plant, dx)
+        read_sensors(x, dx, hw, m)
+        f_act = estimate(x, xr, vr, m, z, av_hat, hw, kf, p_ctrl, y)
+        for i in range(8):
+            yc[i] = y[i] if MEASURED[i] > 0.5 else np.nan
+        recording = k % every == 0 or k == n
+        if recording:
             rec[k_out, :N_PLANT] = x
             rec[k_out, N_PLANT:] = xc
+            o = out[k_out]
+            tire_outputs(x, xr, vr, f_dt, p_plant, o)
+            o[6] = dx[1]
+            LAW(t0, yc, xc, p_ctrl, dxc, wk)
+            SIGNALS(t0, yc, xc, dxc, p_ctrl, wk, o[N_BASE_OUT:N_BASE_OUT + n_sig])
+            for i in range(8):
+                o[N_BASE_OUT + n_sig + 1 + i] = y[i]
+        # at k = n the controller still acts (the record shows what the valve gets from
+        # t_end on), but nothing is integrated any more
+        u = CTRL_STEP(t0, yc, xc, p_ctrl, ts, dxc, wk, k2, k3, k4, xt)
+        ok = math.isfinite(u)
+        for i in range(n_xc):
+            if not abs(xc[i]) <= xclim[i]:
+                ok = False
+        u_lim = min(max(u, -hw[H_UMAX]), hw[H_UMAX]) if ok else 0.0
+        u_lim = quantise(u_lim, hw[H_DAC], hw[H_UMAX])
+        buf[k % (d + 1)] = u_lim
+        u_app = buf[(k - d) % (d + 1)] if k >= d else 0.0
+        if recording:
+            out[k_out, 7] = u_app
+            out[k_out, N_BASE_OUT + n_sig] = u
             k_out += 1
-        xr, vr = road_eval(t0, t0, w, s, tx, tc)
-        meas[:N_PLANT] = x
-        meas[6] = xr
-        meas[7] = vr
-        u = controller_step(xc, meas, p_ctrl, ts)
-        u_all[k] = u
-        p_plant[U_EXT] = u
+        if k == n:
+            break
+        ucmd_all[k] = u
+        u_all[k] = u_app
+        if not ok:
+            return rec[:k_out], out[:k_out], u_all[:k + 1], ucmd_all[:k + 1], 1, k, t0, x, steps
+        if hw[H_KALMAN] > 0.5:
+            kalman_predict(z, f_act, kf)
+            av_hat = valve_model(av_hat, u_app, kf)
+        p_plant[U_EXT] = u_app
         t_seg[0] = t0
         t_seg[1] = (k + 1) * ts
         while i_bp < bps.shape[0] and bps[i_bp] <= t0:
@@ -154,20 +233,32 @@ def _sampled_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, at
         X, status, tf, xf, st = PLANT_DOPRI(x, p_plant, road, t_seg, bps[i_bp:j], rtol, atol,
                                             xlim, ts, 1e-14, 10**6, P, 1)
         steps += st[0]
-        ok = status == OK and math.isfinite(u)
-        for i in range(xc.shape[0]):
-            if not abs(xc[i]) < 1e12:
-                ok = False
-        if not ok:
-            return rec[:k_out], u_all[:k + 1], 1, k, tf, xf, steps
+        if status != OK:
+            return rec[:k_out], out[:k_out], u_all[:k + 1], ucmd_all[:k + 1], 1, k, tf, xf, steps
         for i in range(N_PLANT):
             x[i] = X[1, i]
-    rec[k_out, :N_PLANT] = x
-    rec[k_out, N_PLANT:] = xc
-    return rec, u_all, 0, n, n * ts, x, steps
+    return rec[:k_out], out[:k_out], u_all, ucmd_all, 0, n, n * ts, x, steps
 
 
-_SAMPLED = specialise(_sampled_template, "sampled_loop", PLANT_DOPRI=_OPEN_LOOP.dopri5)
+_HW_LOOPS: dict[str, object] = {}
+
+
+def _hw_loop(law):
+    """The ECU loop compiled for one controller law (cached per law name)."""
+    if law.name not in _HW_LOOPS:
+        b = dict(LAW=law.law, SIGNALS=law.signals, PROJECT=law.project, MEASURED=law.mask)
+        step = specialise(_ctrl_step_template, f"ctrl_step_{law.name}", **b)
+        _HW_LOOPS[law.name] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
+                                         CTRL_STEP=step, PLANT_DOPRI=_OPEN_LOOP.dopri5, **b)
+    return _HW_LOOPS[law.name]
+
+
+controller_step = specialise(
+    _nac_step_template, "nac_step",
+    CTRL_STEP=specialise(_ctrl_step_template, "ctrl_step_nac", LAW=cnac.law,
+                         PROJECT=cnac.project))
+controller_step.__doc__ = """One NAC sample: u (mA) from the measurements and the controller
+state xc, then xc advanced by dt with both held. xc is updated in place; returns u."""
 
 
 def _measurement(name: str, v) -> float:
@@ -216,14 +307,51 @@ class DiscreteNAC:
         return float(controller_step(self.state, meas, self._p, dt))
 
 
-def simulate_sampled(case: int | None = None, road: Road | None = None, t_end: float = 3.0,
-                     sample_period: float | None = None, params: Params | dict | None = None,
-                     filtered: bool = True, rtol: float = 1e-7, dt_out: float | None = None,
-                     *, rate_hz: float | None = None) -> Result:
-    """The plant under the :class:`DiscreteNAC` with a zero-order hold on u.
+_UNSET = object()
+
+
+def _hardware(hardware, prm: Params, **keywords) -> Hardware:
+    """The Hardware of a run: the profile or object given, with the keywords that are not
+    None applied over it."""
+    if hardware is None:
+        hw = Hardware()
+    elif isinstance(hardware, Hardware):
+        hw = hardware
+    elif isinstance(hardware, str):
+        hw = Hardware.profile(hardware, prm)
+    elif isinstance(hardware, Mapping):
+        hw = Hardware(**hardware)
+    else:
+        raise TypeError(f"hardware must be a Hardware, a profile name or a dict of its fields "
+                        f"(got {type(hardware).__name__})")
+    changes = {k: v for k, v in keywords.items() if v is not _UNSET}
+    if changes:
+        hw = Hardware(**{**hw.model_dump(), **{k: v for k, v in changes.items()}})
+    return hw
+
+
+def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | None = None,
+                     t_end: float = 3.0, sample_period: float | None = None,
+                     params: Params | dict | None = None, filtered: bool | None = None,
+                     rtol: float = 1e-7, dt_out: float | None = None, *,
+                     rate_hz=_UNSET, delay_samples=_UNSET, u_max_mA=_UNSET, noise=_UNSET,
+                     adc_bits=_UNSET, dac_bits=_UNSET, estimator=_UNSET,
+                     hardware: Hardware | str | Mapping | None = None, seed: int = 0,
+                     plant_params: Params | dict | None = None) -> Result:
+    """The plant under a controller closed the way an ECU would (docs/hardware.md).
+
+    At each sample t_k the ECU reads its sensors (travel, body and wheel accelerations,
+    load pressure; noise and ADC), estimates the states it does not measure (Kalman filter,
+    valve model) or, with the ideal estimator, reads the true state; the controller computes
+    u and steps its own states over the period; the current is limited, converted by the
+    DAC and, after ``delay_samples``, held on the valve until the next sample (zero-order
+    hold) while the plant (eqs. 1-10) is integrated by DP5(4).
 
     Parameters
     ----------
+    system : str
+        Any controller of :data:`suspensionlab.controllers.CONTROLLERS` ("nac", "lqr",
+        "skyhook", ...) or "passive" (no controller: the continuous passive run).
     case : int, optional
         Road Case 1-4 (with neither ``case`` nor ``road``, Case 1).
     road : Road, optional
@@ -233,24 +361,36 @@ def simulate_sampled(case: int | None = None, road: Road | None = None, t_end: f
     sample_period : float, optional
         Deprecated: the sample period, s; use ``rate_hz`` (= 1 / sample_period).
     params : Params or dict of overrides, optional
-    filtered : bool
-        True: the NAC; False: the ANNC (no filter).
+        The parameters the controller is designed with (and, without ``plant_params``, the
+        plant's).
+    filtered : bool, optional
+        Old spelling of the system: with ``system="nac"``, False gives the ANNC.
     rtol : float
         Relative tolerance of the plant's integration between samples.
     dt_out : float, optional
         Output grid spacing, s, a whole multiple of the sample period (default: the multiple
         nearest to 1 ms).
-    rate_hz : float, optional
-        Sample rate, Hz (default ``DEFAULT_RATE_HZ``, 100 kHz). The loop with the paper's
-        gains needs about 80 kHz; below it the valve current limit-cycles at amperes
-        (docs/numerics.md).
+    rate_hz, delay_samples, u_max_mA, noise, adc_bits, dac_bits, estimator
+        The hardware options (:class:`suspensionlab.hardware.Hardware`, whose defaults are
+        the ideal loop: 100 kHz, no delay, no limit, no noise, no quantisation, true state).
+        Each one given overrides ``hardware``.
+    hardware : Hardware, str or dict, optional
+        A set of options: a :class:`~suspensionlab.hardware.Hardware`, a profile name
+        ("ideal", "ecu-500Hz", "ecu-1kHz", "ecu-2kHz": :meth:`Hardware.ecu`) or a dict of
+        its fields.
+    seed : int
+        Seed of the sensor noise (the same seed gives the same run).
+    plant_params : Params or dict of overrides, optional
+        The true plant, when it differs from the design (a robustness study).
 
     Returns
     -------
     Result
-        System "nac_sampled" or "annc_sampled", on the output grid. ``res.limit_cycle``
-        holds the limit-cycle test (:func:`suspensionlab.metrics.detect_limit_cycle`) made
-        on u at every sample.
+        System "<system>_sampled" on the output grid, with the system's columns ("u" is the
+        current the valve received) and :data:`HW_OUTPUTS`. ``res.limit_cycle`` holds the
+        limit-cycle test (:func:`suspensionlab.metrics.detect_limit_cycle`) on the applied
+        current at every sample; ``res.diagnostics`` has "hardware" (the options),
+        "rate_hz", "u_peak_sampled_mA" and "u_cmd_peak_mA" (peaks over every sample).
 
     Raises
     ------
@@ -258,7 +398,7 @@ def simulate_sampled(case: int | None = None, road: Road | None = None, t_end: f
         An argument of the wrong type or out of range (the message names it), or a run of
         more than ``MAX_SAMPLES`` samples.
     SimulationError
-        The sampled loop diverged.
+        The sampled loop diverged (the time and the plant state are in the message).
 
     Warns
     -----
@@ -267,20 +407,41 @@ def simulate_sampled(case: int | None = None, road: Road | None = None, t_end: f
     DeprecationWarning
         ``sample_period`` was given.
     """
-    from .results import SimulationError, SolverStats
+    from dataclasses import replace
 
+    from .results import SimulationError, SolverStats
+    from .simulate import simulate
+
+    if isinstance(system, numbers.Number):
+        raise TypeError(f"simulate_sampled: the first argument is the system name (\"nac\", "
+                        f"\"lqr\", ...), not {system!r}; give the road as case={system!r}")
+    sysm = get_system(system)
+    if filtered is not None:
+        if not isinstance(filtered, (bool, np.bool_)):
+            raise TypeError(f"filtered must be True (NAC) or False (ANNC) (got {filtered!r})")
+        if sysm.name not in ("nac", "annc"):
+            raise ValueError(f"filtered applies to the NAC only (system {sysm.name!r})")
+        sysm = get_system("nac" if filtered else "annc")
     if sample_period is not None:
         warnings.warn("simulate_sampled: sample_period is deprecated; give rate_hz "
                       "(= 1 / sample_period)", DeprecationWarning, stacklevel=2)
-        if rate_hz is not None:
+        if rate_hz is not _UNSET:
             raise ValueError("give rate_hz or the deprecated sample_period, not both")
-        period = check_real("sample_period", sample_period, "s")
-        rate = 1.0 / period
-    else:
-        rate = check_real("rate_hz", DEFAULT_RATE_HZ if rate_hz is None else rate_hz, "Hz")
-        period = 1.0 / rate
-    if not isinstance(filtered, (bool, np.bool_)):
-        raise TypeError(f"filtered must be True (NAC) or False (ANNC) (got {filtered!r})")
+        rate_hz = 1.0 / check_real("sample_period", sample_period, "s")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or not (
+            0 <= seed < 2**32):
+        raise ValueError(f"seed must be an integer in [0, 2**32) (got {seed!r})")
+    prm = resolve_params(params)
+    plant_prm = prm if plant_params is None else resolve_params(plant_params)
+    try:
+        hw = _hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
+                       u_max_mA=u_max_mA, noise=noise, adc_bits=adc_bits, dac_bits=dac_bits,
+                       estimator=estimator)
+    except ValidationError as exc:
+        kind = TypeError if exc.errors()[0]["type"].endswith("_type") else ValueError
+        raise kind("simulate_sampled: " + _first_error(exc)) from None
+    rate = float(hw.rate_hz)
+    period = 1.0 / rate
     t_end, _, rtol, _, _ = _check_numbers(t_end, min(1e-3, t_end) if dt_out is None
                                           else dt_out, rtol, 1.0)
     if dt_out is None:
@@ -297,33 +458,62 @@ def simulate_sampled(case: int | None = None, road: Road | None = None, t_end: f
         raise ValueError(f"t_end x rate_hz = {t_end:g} s x {rate:g} Hz is {n:.3g} samples, "
                          f"more than the {MAX_SAMPLES:.0e} a sampled run may take: shorten "
                          "t_end or lower rate_hz")
-    prm = resolve_params(params)
     rd = resolve_road(case, road)
-    sysm = get_system("nac" if filtered else "annc")
-    check_output_size(n * period, every * period, sysm.n_states + len(sysm.output_names))
-    ctrl = DiscreteNAC(prm, filtered=bool(filtered))
-    p = ctrl._p.copy()
-    atol, xlim = (np.ascontiguousarray(v[:N_PLANT]) for v in sysm.tolerances(prm, rtol))
+    hw_info = hw.model_dump()
+    if not sysm.is_controller:  # nothing to sample: the passive suspension itself
+        res = simulate("passive", road=rd, t_end=n * period, params=plant_prm,
+                       dt_out=every * period, rtol=rtol)
+        res.diagnostics.update(hardware=hw_info, rate_hz=rate, u_peak_sampled_mA=0.0,
+                               u_cmd_peak_mA=0.0)
+        return res
+    law = sysm.controller.law
+    out_sys = replace(sysm, output_names=sysm.output_names + HW_OUTPUTS)
+    check_output_size(n * period, every * period, out_sys.n_states + len(out_sys.output_names))
+    design = sysm.effective(prm)
+    limit = hw.u_max_mA if hw.u_max_mA is not None else design.u_max_mA
+    if limit is not None and hw.u_max_mA is None:
+        hw = Hardware(**{**hw_info, "u_max_mA": limit})
+    p_ctrl = sysm.pack(design)
+    p_plant = pack(plant_prm.replace(u_max_mA=limit) if limit != plant_prm.u_max_mA
+                   else plant_prm)
+    kfd = (_est.design(design, hw) if hw.estimator == "kalman" else _est.no_filter(design, hw))
+    hwv = pack_hardware(hw, hw.noise.sigmas(rate) if hw.noise is not None else (0.0,) * 4)
+    x0 = sysm.initial_state(design)
+    xc = np.ascontiguousarray(x0[N_PLANT:])
+    atol, xlim = sysm.tolerances(plant_prm, rtol)
     ra = rd.arrays
     bps = rd.breakpoints(n * period)
-    rec, u_all, status, k_done, tf, xf, steps = _SAMPLED(
-        np.zeros(N_PLANT), ctrl.state, p, ctrl._p, ra, bps, n, every, period, rtol, atol,
-        xlim, _P)
+    rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = _hw_loop(law)(
+        np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, period, rtol,
+        np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
+        np.ascontiguousarray(xlim[N_PLANT:]), _P, hwv, kfd.packed(), int(seed),
+        len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
     if status != OK:
-        raise SimulationError(f"the loop sampled at {rate:g} Hz diverged", float(tf),
-                              dict(zip(sysm.state_names[:N_PLANT], map(float, xf))),
-                              hint="the loop needs about 80 kHz (docs/numerics.md)")
+        raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
+                              float(tf), dict(zip(sysm.state_names[:N_PLANT],
+                                                  map(float, xf))),
+                              hint="the paper-gain NAC needs about 80 kHz (docs/numerics.md);"
+                              " docs/hardware.md has gains for 1 kHz")
     t_out = np.arange(n_out + 1) * (period * every)
-    pp = pack(prm, filtered=bool(filtered))
-    Y = sysm.compiled.outputs_on_grid(t_out, rec, pp, ra, len(sysm.output_names))
     lc = detect_limit_cycle(np.arange(n) * period, u_all,
                             road_input_end(rd.breakpoints(np.inf)))
-    res = build_result(sysm, rd, prm, t_out, rec, Y,
+    res = build_result(out_sys, rd, prm if plant_params is None else plant_prm, t_out, rec, Y,
                        SolverStats(f"zoh {period:g} s", "numba", int(steps), 0, 0),
-                       diagnostics={"limit_cycle": lc, "rate_hz": rate},
+                       diagnostics={"limit_cycle": lc, "rate_hz": rate, "hardware": hw_info,
+                                    "u_peak_sampled_mA": float(np.max(np.abs(u_all))),
+                                    "u_cmd_peak_mA": float(np.max(np.abs(ucmd_all))),
+                                    "seed": int(seed)},
                        system_name=f"{sysm.name}_sampled")
+    if plant_params is not None:
+        res.diagnostics["design_params"] = design
     if lc.detected:
-        warnings.warn(f"simulate_sampled: the loop sampled at {rate:g} Hz limit-cycles: "
-                      f"{lc.numbers()}; with these gains it needs about 80 kHz "
+        warnings.warn(f"simulate_sampled: {sysm.name} sampled at {rate:g} Hz limit-cycles: "
+                      f"{lc.numbers()}; with the paper's gains the NAC needs about 80 kHz "
                       "(docs/numerics.md)", RuntimeWarning, stacklevel=2)
     return res
+
+
+def _first_error(exc) -> str:
+    e = exc.errors()[0]
+    loc = ".".join(str(x) for x in e["loc"]) or "hardware"
+    return f"{loc}: {e['msg']} (got {e.get('input')!r})"

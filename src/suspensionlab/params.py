@@ -286,6 +286,10 @@ allowed range [1, 100000] (got -1.0)
         "nominal", "-", "corrected",
         "design model of eq. 19: 'nominal' uses the known input gains b2, b3; 'printed' the "
         "paper's unit gains (errata E14)")
+    b3_scale: Num = _p(1.0, "-", "assumed",
+                       "factor on the design pressure gain b3 of eq. 19 (1: as design_gains "
+                       "gives it); below 1 the z3-z4 coupling b3 of eqs. 42-48 slows down, "
+                       "which a sampled controller needs (docs/hardware.md)", gt=0, le=10)
     rbf_range: tuple[float, float, float, float, float, float, float, float, float] = _p(
         DEFAULT_RBF_RANGE, "scaled", "assumed",
         "range of each RBF input X1..X9, each in [1e-6, 1e6]; centres uniform on [-r, r], "
@@ -414,11 +418,12 @@ allowed range [1, 100000] (got -1.0)
 
     @property
     def b3(self) -> float:
-        """Input gain of X4 in dX3 at PL = 0: 2 beta_e Cd sqrt(Ps/rho) Ch / (Vt Cv)."""
+        """Input gain of X4 in dX3 at PL = 0: 2 beta_e Cd sqrt(Ps/rho) Ch / (Vt Cv), times
+        ``b3_scale``."""
         if self.design_gains == "printed":
-            return 1.0
-        return 2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho) * self.Ch / (
-            self.Vt * self.Cv)
+            return self.b3_scale
+        return self.b3_scale * 2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho) * (
+            self.Ch / (self.Vt * self.Cv))
 
     def replace(self, **changes: Any) -> Params:
         """A validated copy with some fields changed.

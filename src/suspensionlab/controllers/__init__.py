@@ -22,7 +22,7 @@ PAPER = ("Al Aela, Kenne, Angue Mintsa, A Novel Adaptive and Nonlinear Electrohy
          "Suspension Control System with Zero Dynamic Tire Liftoff, Machines 8(3):38, 2020, "
          "doi:10.3390/machines8030038")
 
-_NAC_LAW = Law("nac", _nac.MEASURES, _nac.law, _nac.signals, _nac.N_WORK)
+_NAC_LAW = Law("nac", _nac.MEASURES, _nac.law, _nac.signals, _nac.N_WORK, _nac.project)
 
 
 def _nac_x0(prm: Params) -> np.ndarray:

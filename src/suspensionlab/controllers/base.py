@@ -83,6 +83,12 @@ def _no_signals(t, y, xc, dxc, p, wk, out):
     return None
 
 
+@jit
+def no_projection(xc, p):
+    """A controller whose states need no projection after a discrete update."""
+    return None
+
+
 @dataclass(frozen=True)
 class Law:
     """The compiled part of a controller: what it measures, its law and its signals."""
@@ -92,6 +98,9 @@ class Law:
     law: Any
     signals: Any
     n_work: int
+    #: compiled ``project(xc, p)``: keeps the states inside their set after a discrete-time
+    #: update (a projected adaptation law such as the NAC's beta_hat, eq. 50)
+    project: Any = no_projection
 
     def __post_init__(self) -> None:
         bad = [m for m in self.measures if m not in MEASURABLE]

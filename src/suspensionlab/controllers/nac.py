@@ -52,6 +52,13 @@ def clipped_beta(bh, p):
 
 
 @jit
+def project(xc, p):
+    """beta_hat back inside its bounds after a discrete update (the law of eq. 50 is projected
+    in continuous time; a sampled step can overshoot the bound by one step's worth)."""
+    xc[BETA_HAT] = clipped_beta(xc[BETA_HAT], p)
+
+
+@jit
 def controller_rates(xc, X, cl, h, p, dxc):
     """Rates of the controller's states: filter (15), landing tire (13), weight laws with
     sigma-modification (35, 49) and the projected beta_hat law (50)."""

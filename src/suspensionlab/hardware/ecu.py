@@ -1,0 +1,128 @@
+"""The compiled pieces of the ECU: sensors, converters, estimator (docs/hardware.md).
+
+The hardware vector ``hw`` (:func:`pack_hardware`) holds, in order: the per-sample noise
+s.d. of (ST, as, au, PL), the ADC step and half-range of each of those four channels (step 0:
+no quantisation), the DAC step (mA; 0: none), the current limit (mA), the estimator (0 ideal,
+1 Kalman) and the delay (samples). The Kalman arrays come from
+:func:`suspensionlab.hardware.estimator.design` packed in one vector ``kf``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import jit
+from ..layout import AP
+from .estimator import N_EST, N_MEAS_KF
+from .options import ADC_RANGES, Hardware
+
+H_SIGMA, H_Q, H_RANGE, H_DAC, H_UMAX, H_KALMAN, H_DELAY = 0, 4, 8, 12, 13, 14, 15
+N_HW = 16
+# offsets in the packed Kalman vector
+K_AD = 0
+K_BD = K_AD + N_EST * N_EST
+K_C = K_BD + N_EST
+K_D = K_C + N_MEAS_KF * N_EST
+K_K = K_D + N_MEAS_KF
+K_VALVE = K_K + N_EST * N_MEAS_KF  # e^(-T / tau_v)
+K_KU = K_VALVE + 1  # the valve gain the ECU assumes, m^2/mA
+N_KF = K_KU + 1
+
+
+def pack_hardware(hw: Hardware, sigmas: tuple[float, float, float, float]) -> np.ndarray:
+    """The vector the compiled loop reads (module docstring)."""
+    v = np.zeros(N_HW)
+    if hw.noise is not None and hw.estimator == "kalman":
+        v[H_SIGMA:H_SIGMA + 4] = sigmas
+    if hw.adc_bits is not None and hw.estimator == "kalman":
+        v[H_Q:H_Q + 4] = [2.0 * r / 2.0 ** hw.adc_bits for r in ADC_RANGES]
+    v[H_RANGE:H_RANGE + 4] = ADC_RANGES
+    v[H_UMAX] = math.inf if hw.u_max_mA is None else hw.u_max_mA
+    if hw.dac_bits is not None and hw.u_max_mA is not None:
+        v[H_DAC] = 2.0 * hw.u_max_mA / 2.0 ** hw.dac_bits
+    v[H_KALMAN] = 1.0 if hw.estimator == "kalman" else 0.0
+    v[H_DELAY] = hw.delay_samples
+    return v
+
+
+@jit
+def quantise(v, q, half_range):
+    """A mid-tread converter of step q over +-half_range (q = 0: the value itself)."""
+    if q <= 0.0:
+        return v
+    v = min(max(v, -half_range), half_range)
+    return q * math.floor(v / q + 0.5)
+
+
+@jit
+def read_sensors(x, dx, hw, m):
+    """The readings m = (ST, as, au, PL) of the true plant state x and its rates dx, with
+    noise (drawn from Numba's generator, seeded by the loop) and the ADC."""
+    m[0] = x[0] - x[2]
+    m[1] = dx[1]
+    m[2] = dx[3]
+    m[3] = x[4]
+    for i in range(4):
+        s = hw[H_SIGMA + i]
+        if s > 0.0:
+            m[i] += s * np.random.standard_normal()
+        m[i] = quantise(m[i], hw[H_Q + i], hw[H_RANGE + i])
+
+
+@jit
+def kalman_correct(z, m, f, kf):
+    """z <- z + K (m - C z - D f): the correction with this sample's readings (ST, as, au)."""
+    r = np.empty(N_MEAS_KF)
+    for i in range(N_MEAS_KF):
+        s = m[i] - kf[K_D + i] * f
+        for j in range(N_EST):
+            s -= kf[K_C + i * N_EST + j] * z[j]
+        r[i] = s
+    for j in range(N_EST):
+        s = 0.0
+        for i in range(N_MEAS_KF):
+            s += kf[K_K + j * N_MEAS_KF + i] * r[i]
+        z[j] += s
+
+
+@jit
+def kalman_predict(z, f, kf):
+    """z <- Ad z + Bd f: the prediction to the next sample with the force f (N) held."""
+    zn = np.empty(N_EST)
+    for i in range(N_EST):
+        s = kf[K_BD + i] * f
+        for j in range(N_EST):
+            s += kf[K_AD + i * N_EST + j] * z[j]
+        zn[i] = s
+    z[:] = zn
+
+
+@jit
+def estimate(x, xr, vr, m, z, av_hat, hw, kf, p, y):
+    """y = (xs, vs, xu, vu, PL, Av, xr, vr) as the controller gets them: the truth for the
+    ideal estimator; else the Kalman state corrected with the readings m, the measured PL
+    and the valve model's Av. Returns the actuator force Ap PL (N) that drives the filter."""
+    if hw[H_KALMAN] < 0.5:
+        for i in range(6):
+            y[i] = x[i]
+        y[6] = xr
+        y[7] = vr
+        return p[AP] * x[4]
+    f = p[AP] * m[3]
+    kalman_correct(z, m, f, kf)
+    for i in range(4):
+        y[i] = z[i]
+    y[4] = m[3]
+    y[5] = av_hat
+    y[6] = z[4]
+    y[7] = z[5]
+    return f
+
+
+@jit
+def valve_model(av_hat, u, kf):
+    """The valve state the ECU predicts for the next sample (eq. 10, exact for u held)."""
+    a = kf[K_VALVE]
+    return a * av_hat + (1.0 - a) * kf[K_KU] * u

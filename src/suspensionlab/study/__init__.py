@@ -1,0 +1,2 @@
+"""Studies built on the simulator: automatic tuning (:mod:`.tune`) and Monte Carlo robustness
+(:mod:`.robustness`)."""
