@@ -115,9 +115,170 @@ def league_time() -> None:
               flush=True)
 
 
+def robustness_throughput(n: int = 16) -> None:
+    """Monte Carlo robustness (suspensionlab.study.robustness): plant variants per second on 2
+    workers, each variant on Cases 1-4 (3 s each) at the 1 kHz ECU, per controller."""
+    from suspensionlab.params import Params
+    from suspensionlab.study import robustness
+
+    roads = ["case1", "case2", "case3", "case4"]
+    for label, system in (("paper-gain NAC", "nac"), ("LQR", "lqr"), ("passive", "passive")):
+        entry = [(label, system, Params())]
+        robustness.run(entry, ["case1"], n=2, t_end=0.2, workers=1)  # compile / load
+        t0 = time.perf_counter()
+        df = robustness.run(entry, roads, n=n, seed=0, workers=2)
+        dt = time.perf_counter() - t0
+        print(f"robustness {label:15} {n} variants x {len(roads)} roads (ecu-1kHz): "
+              f"{dt:.1f} s, {n / dt:.2f} variants/s ({len(df) / dt:.1f} runs/s; 1000 "
+              f"variants: {1000 / (n / dt) / 60:.0f} min)", flush=True)
+
+
+def switching_run(case: int, t_end: float = 3.0):
+    """NAC, one case, through the DP5(4) <-> ROS34PW2 switching kernel; (Result, stats)."""
+    from suspensionlab import rosenbrock
+    from suspensionlab.engine import _P
+    from suspensionlab.params import Params
+    from suspensionlab.results import SolverStats
+    from suspensionlab.simulate import build_result, output_grid, resolve_road
+    from suspensionlab.systems import get_system
+
+    sysm = get_system("nac")
+    prm = sysm.effective(Params())
+    rd = resolve_road(case, None)
+    atol, xlim = sysm.tolerances(prm, 1e-6)
+    t_out = output_grid(t_end, 1e-3)
+    p, ra = sysm.pack(prm), rd.arrays
+    X, status, _, _, st = rosenbrock.hybrid(sysm.compiled)(
+        sysm.initial_state(prm), p, ra, t_out, rd.breakpoints(float(t_out[-1])), 1e-6, atol,
+        xlim, 1e-2, 1e-12, 10**7, _P, sysm.n_work)
+    assert status == 0
+    Y = sysm.compiled.outputs_on_grid(t_out, X, p, ra, len(sysm.output_names))
+    stats = SolverStats("switching", "numba", int(st[0]), int(st[1]), int(st[2]))
+    return build_result(sysm, rd, prm, t_out, X, Y, stats), st
+
+
+def stiff_integrator(n_batch: int = 400, repeats: int = 5) -> None:
+    """Issue 11's table, as ratios in one run: ROS34PW2 (method="rosenbrock") against DP5(4)
+    on NAC Cases 1 and 2 (3 s, warm, best of ``repeats``), with the steps, the time per step
+    and the worst relative metric error against a DP5 rtol 1e-10 reference; then
+    simulate_batch throughput of both on Case 2 (``n_batch`` variants) and Case 1. The rows
+    include a loop ten and a hundred times stiffer (Vt / 10, Vt / 100; the latter 1 s, its
+    DP5 reference alone takes minutes over 3 s), where method="auto" picks ROS34PW2."""
+    import numpy as np
+
+    from suspensionlab import simulate, simulate_batch
+
+    def worst(m, ref):
+        e = {k: abs(m[k] - v) / max(abs(v), 1e-12) for k, v in ref.items()
+             if isinstance(v, float) and np.isfinite(v)}
+        k = max(e, key=e.get)
+        return f"{e[k]:.1e} ({k})"
+
+    print(f"{'run':34} {'steps':>7} {'warm':>9} {'per step':>9} {'vs dp5':>7}  worst error")
+    for label, kw in (("NAC Case 1", dict(case=1)), ("NAC Case 2", dict(case=2)),
+                      ("NAC Case 1, Vt / 10", dict(case=1, params={"Vt": 135.4e-7})),
+                      ("NAC Case 1, Vt / 100, 1 s", dict(case=1, params={"Vt": 135.4e-8},
+                                                         t_end=1.0))):
+        ref = simulate("nac", rtol=1e-10, max_steps=10**8, **kw).metrics
+        base = None
+        for method in ("dopri5", "rosenbrock", "auto"):
+            res = simulate("nac", method=method, max_steps=10**8, **kw)
+            t = best_of(lambda m=method, k=kw: simulate("nac", method=m, max_steps=10**8, **k),
+                        repeats)
+            base = t if base is None else base
+            steps = res.stats.accepted_steps
+            print(f"{label + ', ' + method:34} {steps:>7} {t * 1e3:>7.1f}ms "
+                  f"{t / steps * 1e6:>7.2f}us {base / t:>6.2f}x  {worst(res.metrics, ref)}",
+                  flush=True)
+    for case in (1, 2):  # the switching prototype (not a simulate method)
+        ref = simulate("nac", case=case, rtol=1e-10).metrics
+        t_dp5 = best_of(lambda c=case: simulate("nac", case=c), repeats)
+        res, st = switching_run(case)
+        t = best_of(lambda c=case: switching_run(c), repeats)
+        print(f"{f'NAC Case {case}, dp5<->ros switching':34} {st[0]:>7} {t * 1e3:>7.1f}ms "
+              f"{t / st[0] * 1e6:>7.2f}us {t_dp5 / t:>6.2f}x  {worst(res.metrics, ref)}  "
+              f"(ROS34PW2 steps {st[6]}, switches {st[5]})", flush=True)
+    variants = [{"Ku": float(k), "ms": float(m)} for k, m in
+                zip(np.linspace(2.75e-6, 3.3e-6, n_batch), np.linspace(260, 320, n_batch))]
+    for case in (2, 1):
+        rate = {}
+        for method in ("dopri5", "rosenbrock"):
+            simulate_batch("nac", variants[:2], case=case, method=method)  # compile / load
+            t0 = time.perf_counter()
+            simulate_batch("nac", variants, case=case, method=method)
+            rate[method] = n_batch / (time.perf_counter() - t0)
+        print(f"simulate_batch NAC Case {case}, {n_batch} variants: dopri5 "
+              f"{rate['dopri5']:.0f}/s, rosenbrock {rate['rosenbrock']:.0f}/s "
+              f"({rate['rosenbrock'] / rate['dopri5']:.2f}x)", flush=True)
+
+
+def tune_throughput(trials: int = 16) -> None:
+    """`suspensionlab tune` (suspensionlab.study.tune): trials per second on 2 workers of the
+    tiny study (examples/tune_tiny.toml: 2 gains, 2 roads of 1 s at the 1 kHz ECU), with and
+    without the start-up (study creation, worker pool); then one trial of the hardware study
+    (examples/tune_hardware.toml: 6 runs, 22 simulated s) on one core."""
+    from pathlib import Path
+
+    from suspensionlab.study import tune
+
+    ex = Path(__file__).resolve().parents[1] / "examples"
+    spec = tune.load_spec(ex / "tune_tiny.toml")
+    spec = spec.model_copy(update={"study": spec.study.model_copy(update={"trials": trials})})
+    with tempfile.TemporaryDirectory() as d:
+        tune.run(spec.model_copy(update={"study": spec.study.model_copy(
+            update={"trials": 2})}), Path(d) / "warm", workers=1)  # compile / load
+        marks = []
+        t0 = time.perf_counter()
+        tune.run(spec, Path(d) / "study", workers=2,
+                 progress=lambda done, n: marks.append((done, time.perf_counter())))
+        dt = time.perf_counter() - t0
+    first = next(t for n, t in marks if n > 0)
+    steady = (trials - marks[[n for n, _ in marks].index(next(n for n, _ in marks if n > 0))][0]
+              ) / (marks[-1][1] - first)
+    print(f"tune, tiny study, {trials} trials on 2 workers: {dt:.1f} s, {trials / dt:.2f} "
+          f"trials/s ({steady:.2f} trials/s after the first batch)", flush=True)
+    hw = tune.load_spec(ex / "tune_hardware.toml")
+    from suspensionlab.params import Params
+
+    p = {n: getattr(Params(), n) for n in hw.parameters}
+    tune.evaluate(hw, p)  # the passive references are cached in the process after this
+    t = best_of(lambda: tune.evaluate(hw, p), 2)
+    print(f"tune, hardware study: one trial ({len(hw.runs())} runs) {t:.2f} s on one core; "
+          f"{hw.study.trials} trials on 2 workers: about {hw.study.trials * t / 2 / 60:.0f} "
+          "min", flush=True)
+
+
+def hardware_loop_time() -> None:
+    """Time per sample of the ECU loop (discrete.simulate_sampled), warm, Case 1, 3 s."""
+    import warnings
+
+    from suspensionlab.discrete import simulate_sampled
+    from suspensionlab.params import Params
+
+    calm = Params(b3_scale=0.003, c1=5.0, c2=5.0, c3=0.3, c4=5.0)
+    for system, prm in (("nac", calm), ("nac", Params()), ("lqr", Params(lqr_u_ref_mA=1.0))):
+        for hw in ("ecu-1kHz", "ideal"):
+            kw = dict(hardware=hw, params=prm, case=1, t_end=3.0)
+            if hw == "ideal":
+                kw["rate_hz"] = 1000.0
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                simulate_sampled(system, **kw)
+                t = best_of(lambda s=system, kw=kw: simulate_sampled(s, **kw), 3)
+                r = simulate_sampled(system, **kw)
+            lc = "limit cycle" if r.limit_cycle else "no limit cycle"
+            print(f"hardware loop {system} ({'paper gains' if prm == Params() else 'retuned'})"
+                  f", {hw} at 1 kHz, Case 1 3 s: {t * 1e3:.1f} ms ({t / 3000 * 1e6:.1f} us per "
+                  f"sample, {r.stats.accepted_steps} plant steps, {lc})", flush=True)
+
+
 if __name__ == "__main__":
     main()
     league_time()
     batch_throughput(128)
     reproduce_time(quick=False)
     reproduce_time(quick=True)
+    robustness_throughput()
+    stiff_integrator()
+    tune_throughput()
+    hardware_loop_time()

@@ -169,3 +169,24 @@ def test_bad_hardware_options_are_refused_by_name(kw, field):
 def test_system_name_comes_first():
     with pytest.raises(TypeError, match="case=1"):
         simulate_sampled(1)
+
+
+def test_a_slow_ecu_is_recorded_between_its_samples():
+    """At 500 Hz the default grid is 1 ms (ISO 2631 weighting needs 800 Hz): the records at
+    the samples are those of the 2 ms grid, and the plant moves in between."""
+    from suspensionlab.scores import scores
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        fine = simulate_sampled("lqr", case=1, t_end=1.2, hardware=Hardware.ecu(500.0))
+        coarse = simulate_sampled("lqr", case=1, t_end=1.2, hardware=Hardware.ecu(500.0),
+                                  dt_out=2e-3)
+    assert np.allclose(np.diff(fine.t), 1e-3)
+    for c in ("xs", "xu", "PL", "Av", "u", "u_cmd", "vs_hat"):
+        assert np.array_equal(fine[c][::2], coarse[c]), c
+    assert np.all(fine["u"][1::2] == fine["u"][0:-1:2])  # held between samples
+    assert not np.array_equal(fine["xs"][1::2], fine["xs"][0:-1:2])
+    assert math.isfinite(scores(fine)["aw_rms"])
+    with pytest.raises(ValueError, match="whole fraction"):
+        simulate_sampled("lqr", case=1, t_end=0.1, hardware=Hardware.ecu(500.0),
+                         dt_out=0.75e-3)

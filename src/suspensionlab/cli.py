@@ -18,7 +18,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup
 
-from .params import ParameterError, Params, load_params
+from .params import ParameterError, Params
 from .results import SimulationError, atomic_write_text
 
 # typer's ClickException (typer vendors click in recent releases, so found by name)
@@ -133,11 +133,23 @@ def _app(version: bool = typer.Option(False, "--version", is_eager=True, callbac
     """Simulate the NAC electrohydraulic quarter-car active suspension."""
 
 
-def _load(params: Path | None) -> Params:
+#: the help of every --params option (the rule is suspensionlab.presets.source's)
+PARAMS_HELP = ("TOML overrides, or a preset name (e.g. paper, hardware-1kHz): a value with a "
+               "path separator or a suffix is a file; a bare preset name is the preset; a "
+               "bare name that is also a file here is refused as ambiguous (write ./NAME)")
+
+
+def _load(params: str | Path | None) -> Params:
+    """The parameters of a --params value: a TOML file or a preset name
+    (:func:`suspensionlab.presets.resolve`); bad input is one line, exit code 2."""
+    from . import presets
+
     if params is None:
         return Params()
     try:
-        return load_params(params)
+        # str, not Path: Path("./paper") is Path("paper"), which would lose the ./ that
+        # picks the file over the preset
+        return presets.resolve(params)
     except ParameterError as exc:
         _fail(str(exc))
     except (OSError, UnicodeDecodeError) as exc:  # a directory, a binary file, ...
@@ -172,7 +184,7 @@ def _fmt(v) -> str:
 
 
 @app.command()
-def params(params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
+def params(params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
            json_out: bool = typer.Option(False, "--json", help="print JSON only")) -> None:
     """Print every parameter with its value, unit and evidence label."""
     prm = _load(params)
@@ -197,7 +209,7 @@ def run(case: int | None = typer.Option(None, "--case",
         road: Path | None = typer.Option(None, "--road", help="CSV road: columns t (s), xr (m)"),
         system: str = typer.Option("nac", "--system", help="passive, nac or annc"),
         t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
-        params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
+        params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
         out: Path | None = typer.Option(
             None, "--out", help="write series and a plot here (a new, empty or earlier "
             "`run` directory; other files in it are kept)"),
@@ -299,8 +311,7 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
                                        "nothing else"),
               quick: bool = typer.Option(False, "--quick",
                                          help="coarser output grid, fewer sweep frequencies"),
-              params: Path | None = typer.Option(None, "--params",
-                                                    help="TOML overrides")) -> None:
+              params: str | None = typer.Option(None, "--params", help=PARAMS_HELP)) -> None:
     """Run every experiment of the paper and write the report (figures, tables, claims)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -415,7 +426,7 @@ def compare(controllers: str = typer.Option(
                                         help="valve-current budgets: ideal, rated or both"),
             out: Path | None = typer.Option(None, "--out",
                                             help="write the league, its tables and figures"),
-            params: Path | None = typer.Option(None, "--params", help="TOML overrides"),
+            params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
             workers: int = typer.Option(2, "--workers", help="local worker processes"),
             scheduler: str | None = typer.Option(
                 None, "--scheduler", help="address of a trusted Dask scheduler instead")
@@ -467,6 +478,64 @@ def compare(controllers: str = typer.Option(
         except (OutputDirError, OSError) as exc:
             _fail(str(exc))
         _say(f"wrote {out}/league.md, league.html, league.csv, runs.csv and figures/")
+
+
+@app.command(cls=_SweepCommand)
+def tune(spec: Path = typer.Argument(..., metavar="SPEC", help="tuning spec (TOML; "
+                                     "docs/tune.md)"),
+         out: Path = typer.Option(Path("tune_out"), "--out",
+                                  help="study directory (study.db and the results); the same "
+                                  "--out resumes the study"),
+         workers: int = typer.Option(2, "--workers", help="trials evaluated at once (local "
+                                     "worker processes)"),
+         scheduler: str | None = typer.Option(
+             None, "--scheduler", help="address of a trusted Dask scheduler instead "
+             "(tcp://HOST:PORT), or 'inprocess'"),
+         export: int | None = typer.Option(
+             None, "--export", help="write params/trial_N.toml for trial N of the study in "
+             "--out and stop (no new trials)")) -> None:
+    """Tune a controller over the sampled hardware loop (Optuna, multi-objective);
+    resumable (rerun with the same --out)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from .outdir import OutputDirError
+    from .study import tune as tn
+
+    if workers < 1:
+        _fail(f"--workers must be >= 1 (got {workers})")
+    try:
+        sp = tn.load_spec(spec)
+        if export is not None:
+            path = tn.export(sp, out, export)
+            _say(f"wrote {path}")
+            return
+    except (tn.SpecError, OutputDirError, ValueError) as exc:
+        _fail(str(exc))
+    with Progress(TextColumn("[bold]tune[/]"), BarColumn(), MofNCompleteColumn(),
+                  console=err_console, transient=True,
+                  disable=not err_console.is_terminal) as bar:
+        task = bar.add_task("trials", total=sp.study.trials)
+        try:
+            df = tn.run(sp, out, workers=workers, scheduler=scheduler,
+                        progress=lambda done, n: bar.update(task, completed=done))
+        except (tn.SpecError, OutputDirError, ValueError) as exc:
+            bar.stop()
+            _fail(str(exc))
+        except tn.TuneFailed as exc:
+            bar.stop()
+            _print_error("tune failed", str(exc))
+            raise typer.Exit(1) from None
+    front = tn.pareto(df, sp.objective_keys)
+    done = df[df.state == "COMPLETE"]
+    t = Table(title=Text(f"suspensionlab tune {sp.study.name}: {len(done)} trials, "
+                         f"{int(done.feasible.sum())} feasible, {len(front)} on the front"))
+    for col in ("trial", *sp.objective_keys):
+        t.add_column(col)
+    for _, r in front.iterrows():
+        t.add_row(str(int(r.number)), *(f"{r[k]:.4g}" for k in sp.objective_keys))
+    console.print(t)
+    _say(f"wrote {out}/trials.csv, pareto.csv, pareto.png, summary.md, summary.html and "
+         "params/")
 
 
 def main() -> None:  # pragma: no cover

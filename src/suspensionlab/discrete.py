@@ -141,16 +141,18 @@ MAX_SAMPLES = 100_000_000
 PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
-def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, atol, xlim,
-                      xclim, P, hw, kf, seed, n_sig, n_work):
+def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
+                      xlim, xclim, P, hw, kf, seed, n_sig, n_work):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
     with the applied current held (zero-order hold). Records the states and outputs every
-    ``every`` samples and at the end; returns (states, outputs, applied u per sample,
+    ``every`` samples and at the end, or, with ``sub`` > 1 (then every = 1), ``sub`` times
+    per sample (between samples the controller's view is held); returns (states, outputs,
+    applied u per sample,
     commanded u per sample, status, samples done, t, plant state, plant steps)."""
     n_xc = xc.shape[0]
-    n_rec = n // every + 1
+    n_rec = (n // every) * sub + 1
     rec = np.empty((n_rec, N_PLANT + n_xc))
     out = np.empty((n_rec, N_BASE_OUT + n_sig + N_HW_OUT))
     u_all = np.empty(n)
@@ -167,7 +169,7 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, at
     k3 = np.empty(n_xc)
     k4 = np.empty(n_xc)
     xt = np.empty(n_xc)
-    t_seg = np.empty(2)
+    t_seg = np.empty(sub + 1)
     d = int(hw[H_DELAY])
     buf = np.zeros(d + 1)
     av_hat = 0.0
@@ -223,33 +225,63 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, ts, rtol, at
             kalman_predict(z, f_act, kf)
             av_hat = valve_model(av_hat, u_app, kf)
         p_plant[U_EXT] = u_app
-        t_seg[0] = t0
-        t_seg[1] = (k + 1) * ts
+        for jj in range(sub):
+            t_seg[jj] = t0 + jj * (ts / sub)
+        t_seg[sub] = (k + 1) * ts
         while i_bp < bps.shape[0] and bps[i_bp] <= t0:
             i_bp += 1
         j = i_bp
-        while j < bps.shape[0] and bps[j] < t_seg[1]:
+        while j < bps.shape[0] and bps[j] < t_seg[sub]:
             j += 1
         X, status, tf, xf, st = PLANT_DOPRI(x, p_plant, road, t_seg, bps[i_bp:j], rtol, atol,
                                             xlim, ts, 1e-14, 10**6, P, 1)
         steps += st[0]
         if status != OK:
             return rec[:k_out], out[:k_out], u_all[:k + 1], ucmd_all[:k + 1], 1, k, tf, xf, steps
+        k_sample = k_out - 1
+        for jj in range(1, sub):  # records between samples: the plant moves, the ECU waits
+            tj = t_seg[jj]
+            rec[k_out, :N_PLANT] = X[jj]
+            rec[k_out, N_PLANT:] = xc
+            o = out[k_out]
+            o[:] = out[k_sample]
+            xr, vr = road_eval(tj, tj, w, s, tx, tc)
+            f_dt = tire_force(X[jj, 2], X[jj, 3], xr, vr, p_plant)
+            plant_rhs(X[jj], u_app, f_dt, p_plant, dx)
+            tire_outputs(X[jj], xr, vr, f_dt, p_plant, o)
+            o[6] = dx[1]
+            o[7] = u_app
+            k_out += 1
         for i in range(N_PLANT):
-            x[i] = X[1, i]
+            x[i] = X[sub, i]
     return rec[:k_out], out[:k_out], u_all, ucmd_all, 0, n, n * ts, x, steps
 
 
 _HW_LOOPS: dict[str, object] = {}
 
 
+_CTRL_STEPS: dict[str, object] = {}
+
+
+def _bindings(law) -> dict:
+    return dict(LAW=law.law, SIGNALS=law.signals, PROJECT=law.project, MEASURED=law.mask)
+
+
+def controller_stepper(law):
+    """``step(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt) -> u``: one sample of a controller
+    law (:func:`_ctrl_step_template`), compiled and cached per law name."""
+    if law.name not in _CTRL_STEPS:
+        _CTRL_STEPS[law.name] = specialise(_ctrl_step_template, f"ctrl_step_{law.name}",
+                                           **_bindings(law))
+    return _CTRL_STEPS[law.name]
+
+
 def _hw_loop(law):
     """The ECU loop compiled for one controller law (cached per law name)."""
     if law.name not in _HW_LOOPS:
-        b = dict(LAW=law.law, SIGNALS=law.signals, PROJECT=law.project, MEASURED=law.mask)
-        step = specialise(_ctrl_step_template, f"ctrl_step_{law.name}", **b)
         _HW_LOOPS[law.name] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
-                                         CTRL_STEP=step, PLANT_DOPRI=_OPEN_LOOP.dopri5, **b)
+                                         CTRL_STEP=controller_stepper(law),
+                                         PLANT_DOPRI=_OPEN_LOOP.dopri5, **_bindings(law))
     return _HW_LOOPS[law.name]
 
 
@@ -368,8 +400,10 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     rtol : float
         Relative tolerance of the plant's integration between samples.
     dt_out : float, optional
-        Output grid spacing, s, a whole multiple of the sample period (default: the multiple
-        nearest to 1 ms).
+        Output grid spacing, s, a whole multiple or a whole fraction of the sample period
+        (default: the multiple nearest to 1 ms; below 1 kHz, the fraction just under 1 ms,
+        so that ISO 2631 weighting, which needs 800 Hz, works on every rate). Between
+        samples the plant moves and the controller's view is held.
     rate_hz, delay_samples, u_max_mA, noise, adc_bits, dac_bits, estimator
         The hardware options (:class:`suspensionlab.hardware.Hardware`, whose defaults are
         the ideal loop: 100 kHz, no delay, no limit, no noise, no quantisation, true state).
@@ -444,12 +478,20 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     period = 1.0 / rate
     t_end, _, rtol, _, _ = _check_numbers(t_end, min(1e-3, t_end) if dt_out is None
                                           else dt_out, rtol, 1.0)
-    if dt_out is None:
+    sub = 1
+    if dt_out is None:  # the multiple of the period nearest 1 ms, or 1 ms / an integer below
         every = max(1, int(round(1e-3 / period)))
+        if period > 1e-3 * (1 + 1e-9):
+            sub = int(math.ceil(period / 1e-3 - 1e-9))
     else:
         ratio = check_real("dt_out", dt_out, "s") / period
         every = int(round(ratio))
-        if every < 1 or abs(ratio - every) > 1e-6 * ratio:
+        if ratio < 1:
+            sub, every = int(round(1 / ratio)), 1
+            if abs(1 / ratio - sub) > 1e-6 / ratio:
+                raise ValueError(f"dt_out ({dt_out:g} s) must be a whole multiple or a whole "
+                                 f"fraction of the sample period ({period:g} s = 1 / rate_hz)")
+        elif abs(ratio - every) > 1e-6 * ratio:
             raise ValueError(f"dt_out ({dt_out:g} s) must be a whole multiple of the sample "
                              f"period ({period:g} s = 1 / rate_hz)")
     n_out = max(1, int(round(t_end / (period * every))))
@@ -462,13 +504,14 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     hw_info = hw.model_dump()
     if not sysm.is_controller:  # nothing to sample: the passive suspension itself
         res = simulate("passive", road=rd, t_end=n * period, params=plant_prm,
-                       dt_out=every * period, rtol=rtol)
+                       dt_out=every * period / sub, rtol=rtol)
         res.diagnostics.update(hardware=hw_info, rate_hz=rate, u_peak_sampled_mA=0.0,
                                u_cmd_peak_mA=0.0)
         return res
     law = sysm.controller.law
     out_sys = replace(sysm, output_names=sysm.output_names + HW_OUTPUTS)
-    check_output_size(n * period, every * period, out_sys.n_states + len(out_sys.output_names))
+    check_output_size(n * period, every * period / sub,
+                      out_sys.n_states + len(out_sys.output_names))
     design = sysm.effective(prm)
     limit = hw.u_max_mA if hw.u_max_mA is not None else design.u_max_mA
     if limit is not None and hw.u_max_mA is None:
@@ -484,7 +527,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     ra = rd.arrays
     bps = rd.breakpoints(n * period)
     rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = _hw_loop(law)(
-        np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, period, rtol,
+        np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period, rtol,
         np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), _P, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
@@ -494,7 +537,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
                                                   map(float, xf))),
                               hint="the paper-gain NAC needs about 80 kHz (docs/numerics.md);"
                               " docs/hardware.md has gains for 1 kHz")
-    t_out = np.arange(n_out + 1) * (period * every)
+    t_out = np.arange(n_out * sub + 1) * (period * every / sub)
     lc = detect_limit_cycle(np.arange(n) * period, u_all,
                             road_input_end(rd.breakpoints(np.inf)))
     res = build_result(out_sys, rd, prm if plant_params is None else plant_prm, t_out, rec, Y,

@@ -289,7 +289,7 @@ allowed range [1, 100000] (got -1.0)
     b3_scale: Num = _p(1.0, "-", "assumed",
                        "factor on the design pressure gain b3 of eq. 19 (1: as design_gains "
                        "gives it); below 1 the z3-z4 coupling b3 of eqs. 42-48 slows down, "
-                       "which a sampled controller needs (docs/hardware.md)", gt=0, le=10)
+                       "which a sampled controller needs (docs/hardware.md)", ge=1e-6, le=1)
     rbf_range: tuple[float, float, float, float, float, float, float, float, float] = _p(
         DEFAULT_RBF_RANGE, "scaled", "assumed",
         "range of each RBF input X1..X9, each in [1e-6, 1e6]; centres uniform on [-r, r], "

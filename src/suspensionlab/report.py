@@ -399,7 +399,7 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     plan = Plan.quick() if quick else Plan.full()
     docs = {name: packaged_doc(name) for name, _, _ in EMBEDDED_DOCS}  # before the work
     if total:
-        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 17)
+        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 18)
     t0 = time.perf_counter()
     # the output rule (suspensionlab.outdir), checked before the work: refuse a folder that
     # holds anything reproduce did not write, or that cannot be written
@@ -415,6 +415,7 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
             plan, prm.replace(tire_contact=other), progress, f"{other} tire: ")})
         claims = evaluate_claims(runs)
         claim_by_id = {c["id"]: c for c in claims}
+        hw = _hardware_runs(quick, progress)
         (tmp / "figures").mkdir()
         (tmp / "runs").mkdir()
         for (s, c), r in sorted(runs.items()):
@@ -433,8 +434,10 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
             if progress:
                 progress(f"figure {num}")
         doc = _document(runs, sweep, claims, claim_by_id, prm, paths, tmp, quick, docs,
-                        readings)
+                        readings, hw)
         metrics = _metrics_doc(runs, sweep, claims, prm, plan, quick, readings)
+        metrics["hardware"] = {"targets": hw["targets"], "label": hw["label"],
+                               "runs": _clean(hw["table"].to_dict(orient="records"))}
         atomic_write_text(tmp / "metrics.json", json.dumps(metrics, indent=1, sort_keys=True)
                           + "\n")
         atomic_write_text(tmp / "report.md", doc.markdown())
@@ -511,8 +514,59 @@ def _param_value(r: dict[str, Any]) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
+def _hardware_runs(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
+    """The section "NAC on hardware": the shipped presets, the paper-gain NAC and the LQR in
+    the 1 kHz ECU loop on the Cases and ISO C at 20 m/s (the preset also at 500 Hz and 2 kHz
+    unless quick), and the preset's targets (:mod:`suspensionlab.study.onhardware`)."""
+    import pandas as pd
+
+    from .study import onhardware as H
+
+    entries = H.default_entries()
+    df = H.compare(entries, rates_hz=(1000.0,), workers=1)
+    label = next((e.label for e in entries if "hardware-1kHz" in e.label), None)
+    if label is not None and not quick:
+        pre = [e for e in entries if e.label in (label, "passive")]
+        df = pd.concat([df, H.compare(pre, rates_hz=(500.0, 2000.0), workers=1)],
+                       ignore_index=True)
+    if progress:
+        progress("NAC on hardware")
+    return {"table": df, "label": label,
+            "targets": H.targets(df, label) if label is not None else []}
+
+
+def _hardware_section(d: Doc, hw: dict[str, Any]) -> None:
+    d.h(2, "NAC on hardware", "hardware")
+    d.p("Each controller closed the way a 1 kHz ECU would (`Hardware.ecu(1000.0)`: one sample "
+        "of computation delay, the rated valve current 3.73 mA, realistic sensor noise, "
+        "12-bit ADC and DAC, a Kalman filter for the states it does not measure; "
+        "docs/hardware.md). `hardware-1kHz` is the NAC preset the tuner found "
+        "(`suspensionlab.presets`), `lqr-1kHz` the LQR tuned the same way; the paper-gain "
+        "NAC and the arena's LQR are the continuous designs put in the same loop. Ratios "
+        "are to the passive suspension on the same road.")
+    df = hw["table"]
+    rows = []
+    for _, r in df[df.system != "passive"].iterrows():
+        rows.append([r["entry"], f"{r['rate_hz']:g}", r["road"], r["status"],
+                     f"{r['aw_rms_vs_passive']:.3f}", f"{r['tire_load_rms_vs_passive']:.3f}",
+                     f"{r['travel_use']:.2f}", f"{r['liftoff_time_s']:.3f}",
+                     f"{r['u_peak_sampled_mA']:.3g}",
+                     "n/a" if r["status"] != "ok" else ("yes" if bool(r["limit_cycle"]) else "no")])
+    d.table(["controller", "rate (Hz)", "road", "status", "Wk r.m.s. / passive",
+             "tire load / passive", "travel use", "time in the air (s)", "peak u (mA)",
+             "limit cycle"], rows)
+    if hw["targets"]:
+        d.p(f"The targets of the hardware preset ({hw['label']}, 1 kHz):")
+        d.table(["id", "target", "measured", "verdict"],
+                [[t["id"], t["claim"], t["measured"],
+                  "holds" if t["holds"] else "**does not hold**"] for t in hw["targets"]])
+    else:
+        d.p("No hardware preset is installed: the targets are not evaluated.")
+
+
 def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: bool,
-              docs: dict[str, str], readings: dict | None = None) -> Doc:
+              docs: dict[str, str], readings: dict | None = None,
+              hw: dict[str, Any] | None = None) -> Doc:
     d = Doc()
     d.h(1, "suspensionlab: the NAC electrohydraulic active suspension, reproduced")
     held = sum(c["holds"] for c in claims)
@@ -574,6 +628,8 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
         "printed equations is in [the errata](#errata).")
     if readings is not None:
         _tire_readings_section(d, readings, prm)
+    if hw is not None:
+        _hardware_section(d, hw)
     add_reference_sections(d, docs)
     return d
 

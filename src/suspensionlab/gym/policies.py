@@ -1,0 +1,117 @@
+"""The arena's controllers as gymnasium policies, and episodes scored like arena runs.
+
+:class:`ControllerPolicy` puts a registered controller (skyhook, LQR, the NAC, ...) behind the
+same sensors an agent sees: it runs the ECU's estimator (the steady-state Kalman filter and
+the valve model of :mod:`suspensionlab.hardware.estimator`) on the observations and the
+controller's compiled law on the estimate, exactly as the hardware loop of
+:func:`suspensionlab.discrete.simulate_sampled` does with ``estimator="kalman"``. An RL
+policy and a baseline are then scored by :func:`score` on the same roads, seeds and scores
+as the arena's league (:mod:`suspensionlab.scores`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..discrete import controller_stepper
+from ..hardware import estimator as _est
+from ..hardware.ecu import kalman_correct, kalman_predict, quantise, valve_model
+from ..layout import AP
+from ..plant import N_PLANT
+from ..simulate import resolve_params
+from ..systems import get_system
+from .quarter import QuarterCarEnv
+
+
+class ControllerPolicy:
+    """``action = policy(observation)`` for a registered controller behind the ECU's sensors.
+
+    Parameters
+    ----------
+    system : str
+        A controller of :data:`suspensionlab.controllers.CONTROLLERS`.
+    env : QuarterCarEnv
+        The environment it will act in (its rate, delay, rating and converters).
+    params : Params, dict or preset name, optional
+        The controller's design parameters (default: the environment's plant).
+    """
+
+    def __init__(self, system: str, env: QuarterCarEnv, params=None):
+        sysm = get_system(system)
+        if not sysm.is_controller:
+            raise ValueError(f"{system!r} has no controller to act with")
+        self.name = sysm.name
+        self.env = env
+        self.design = sysm.effective(env.params if params is None else resolve_params(params))
+        self.law = sysm.controller.law
+        self._step = controller_stepper(self.law)
+        self._p = sysm.pack(self.design)
+        hw = env.hardware.model_copy(update={"estimator": "kalman"})
+        self._kf = _est.design(self.design, hw).packed()
+        self._x0 = sysm.initial_state(self.design)[N_PLANT:].copy()
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest (call with the environment's reset)."""
+        n = self._x0.size
+        self.xc = self._x0.copy()
+        self._z = np.zeros(_est.N_EST)
+        self._av = 0.0
+        self._k = 0
+        self._buf = [0.0] * (self.env.hardware.delay_samples + 1)
+        self._work = (np.zeros(n), np.empty(max(1, self.law.n_work)), np.empty(n),
+                      np.empty(n), np.empty(n), np.empty(n))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        m = np.asarray(obs, dtype=np.float64)
+        f = self._p[AP] * m[3]
+        kalman_correct(self._z, m, f, self._kf)
+        z = self._z
+        y = np.array([z[0], z[1], z[2], z[3], m[3], self._av, z[4], z[5]])
+        y[self.law.mask < 0.5] = np.nan
+        dxc, wk, k2, k3, k4, xt = self._work
+        env = self.env
+        u = self._step(self._k * env.ts, y, self.xc, self._p, env.ts, dxc, wk, k2, k3, k4,
+                       xt)
+        u_max = float(env.hardware.u_max_mA)
+        u_lim = quantise(min(max(u, -u_max), u_max), env._dac, u_max) if np.isfinite(u) \
+            else 0.0
+        d = env.hardware.delay_samples
+        self._buf[self._k % (d + 1)] = u_lim
+        u_app = self._buf[(self._k - d) % (d + 1)] if self._k >= d else 0.0
+        kalman_predict(self._z, f, self._kf)
+        self._av = valve_model(self._av, u_app, self._kf)
+        self._k += 1
+        return np.array([u_lim], dtype=np.float32)
+
+
+def episode(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0):
+    """Run one episode of ``policy`` from ``env.reset(seed=seed)``: (Result, total reward)."""
+    env.record = True
+    obs, _ = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    total = 0.0
+    done = False
+    while not done:
+        obs, r, term, trunc, _ = env.step(policy(obs))
+        total += r
+        done = term or trunc
+    return env.result(), total
+
+
+def score(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0,
+          label: str = "policy") -> dict[str, Any]:
+    """One episode as a row of the arena's league (:func:`suspensionlab.arena.run_job`'s
+    columns: controller, road, seed, budget, t_end_s, status, the scores) plus the reward."""
+    from ..scores import scores
+
+    res, total = episode(env, policy, seed)
+    row = {"controller": label, "road": env.spec_text, "seed": env.road_seed,
+           "budget": "rated", "t_end_s": env.n_steps * env.ts, "status": "ok", "detail": "",
+           "reward": total}
+    row.update(scores(res))
+    return row
