@@ -133,37 +133,14 @@ def robustness_throughput(n: int = 16) -> None:
               f"variants: {1000 / (n / dt) / 60:.0f} min)", flush=True)
 
 
-def switching_run(case: int, t_end: float = 3.0):
-    """NAC, one case, through the DP5(4) <-> ROS34PW2 switching kernel; (Result, stats)."""
-    from suspensionlab import rosenbrock
-    from suspensionlab.engine import _P
-    from suspensionlab.params import Params
-    from suspensionlab.results import SolverStats
-    from suspensionlab.simulate import build_result, output_grid, resolve_road
-    from suspensionlab.systems import get_system
-
-    sysm = get_system("nac")
-    prm = sysm.effective(Params())
-    rd = resolve_road(case, None)
-    atol, xlim = sysm.tolerances(prm, 1e-6)
-    t_out = output_grid(t_end, 1e-3)
-    p, ra = sysm.pack(prm), rd.arrays
-    X, status, _, _, st = rosenbrock.hybrid(sysm.compiled)(
-        sysm.initial_state(prm), p, ra, t_out, rd.breakpoints(float(t_out[-1])), 1e-6, atol,
-        xlim, 1e-2, 1e-12, 10**7, _P, sysm.n_work)
-    assert status == 0
-    Y = sysm.compiled.outputs_on_grid(t_out, X, p, ra, len(sysm.output_names))
-    stats = SolverStats("switching", "numba", int(st[0]), int(st[1]), int(st[2]))
-    return build_result(sysm, rd, prm, t_out, X, Y, stats), st
-
-
 def stiff_integrator(n_batch: int = 400, repeats: int = 5) -> None:
-    """Issue 11's table, as ratios in one run: ROS34PW2 (method="rosenbrock") against DP5(4)
-    on NAC Cases 1 and 2 (3 s, warm, best of ``repeats``), with the steps, the time per step
+    """Issue 11's table, as ratios in one run: ROS34PW2 (method="rosenbrock") and DP5(4)
+    switching to it (method="auto") against DP5(4) on NAC Cases 1 and 2 (3 s, warm, best of
+    ``repeats``), with the steps, the time per step
     and the worst relative metric error against a DP5 rtol 1e-10 reference; then
     simulate_batch throughput of both on Case 2 (``n_batch`` variants) and Case 1. The rows
     include a loop ten and a hundred times stiffer (Vt / 10, Vt / 100; the latter 1 s, its
-    DP5 reference alone takes minutes over 3 s), where method="auto" picks ROS34PW2."""
+    DP5 reference alone takes minutes over 3 s)."""
     import numpy as np
 
     from suspensionlab import simulate, simulate_batch
@@ -190,26 +167,19 @@ def stiff_integrator(n_batch: int = 400, repeats: int = 5) -> None:
             print(f"{label + ', ' + method:34} {steps:>7} {t * 1e3:>7.1f}ms "
                   f"{t / steps * 1e6:>7.2f}us {base / t:>6.2f}x  {worst(res.metrics, ref)}",
                   flush=True)
-    for case in (1, 2):  # the switching prototype (not a simulate method)
-        ref = simulate("nac", case=case, rtol=1e-10).metrics
-        t_dp5 = best_of(lambda c=case: simulate("nac", case=c), repeats)
-        res, st = switching_run(case)
-        t = best_of(lambda c=case: switching_run(c), repeats)
-        print(f"{f'NAC Case {case}, dp5<->ros switching':34} {st[0]:>7} {t * 1e3:>7.1f}ms "
-              f"{t / st[0] * 1e6:>7.2f}us {t_dp5 / t:>6.2f}x  {worst(res.metrics, ref)}  "
-              f"(ROS34PW2 steps {st[6]}, switches {st[5]})", flush=True)
     variants = [{"Ku": float(k), "ms": float(m)} for k, m in
                 zip(np.linspace(2.75e-6, 3.3e-6, n_batch), np.linspace(260, 320, n_batch))]
     for case in (2, 1):
         rate = {}
-        for method in ("dopri5", "rosenbrock"):
+        for method in ("dopri5", "rosenbrock", "auto"):
             simulate_batch("nac", variants[:2], case=case, method=method)  # compile / load
             t0 = time.perf_counter()
             simulate_batch("nac", variants, case=case, method=method)
             rate[method] = n_batch / (time.perf_counter() - t0)
         print(f"simulate_batch NAC Case {case}, {n_batch} variants: dopri5 "
               f"{rate['dopri5']:.0f}/s, rosenbrock {rate['rosenbrock']:.0f}/s "
-              f"({rate['rosenbrock'] / rate['dopri5']:.2f}x)", flush=True)
+              f"({rate['rosenbrock'] / rate['dopri5']:.2f}x), auto {rate['auto']:.0f}/s "
+              f"({rate['auto'] / rate['dopri5']:.2f}x)", flush=True)
 
 
 def tune_throughput(trials: int = 16) -> None:
@@ -272,6 +242,43 @@ def hardware_loop_time() -> None:
                   f"sample, {r.stats.accepted_steps} plant steps, {lc})", flush=True)
 
 
+def gym_steps(n: int = 3000) -> None:
+    """Steps per second of suspensionlab/QuarterCar-v0: alone (zero action), with the LQR
+    policy behind the sensors, and vectorised (SyncVectorEnv of 8)."""
+    import time
+
+    import gymnasium as gym
+    import numpy as np
+
+    import suspensionlab.gym as sg
+
+    env = sg.QuarterCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0)
+    pol = sg.ControllerPolicy("lqr", env, {"lqr_u_ref_mA": 1.0})
+    zero = np.zeros(1, np.float32)
+    for label, act in (("zero action", lambda o: zero), ("LQR policy", pol)):
+        sg.episode(env, act, seed=0)  # warm
+        obs, _ = env.reset(seed=0)
+        pol.reset()
+        t = time.perf_counter()
+        for _ in range(n):
+            obs = env.step(act(obs))[0]
+        dt = time.perf_counter() - t
+        print(f"gym QuarterCar-v0, {label}: {n / dt:,.0f} steps/s (one env, one core)",
+              flush=True)
+    envs = gym.vector.SyncVectorEnv([lambda: sg.QuarterCarEnv(road="iso:C@20:len=100",
+                                                              t_end=n / 1000.0)
+                                     for _ in range(8)])
+    envs.reset(seed=0)
+    a = np.zeros((8, 1), np.float32)
+    envs.step(a)
+    t = time.perf_counter()
+    for _ in range(n // 8):
+        envs.step(a)
+    dt = time.perf_counter() - t
+    print(f"gym QuarterCar-v0, SyncVectorEnv x 8: {8 * (n // 8) / dt:,.0f} env steps/s",
+          flush=True)
+
+
 if __name__ == "__main__":
     main()
     league_time()
@@ -282,3 +289,4 @@ if __name__ == "__main__":
     stiff_integrator()
     tune_throughput()
     hardware_loop_time()
+    gym_steps()

@@ -128,8 +128,8 @@ def robustness(args) -> None:
     from suspensionlab.study import robustness as R
 
     entries = [(e.label, e.system, e.params) for e in H.default_entries()
-               if e.system != "passive"]
-    roads = ["case1", "case3", "case4", "iso:C@20:len=100"]
+               if e.system != "passive" and e.label != "LQR arena weights"]
+    roads = ["case1", "case3", "case4"]  # the no-liftoff Cases of the paper
     df = R.run(entries, roads, n=args.n, seed=0, hardware="ecu-1kHz", workers=args.workers,
                progress=lambda i, n: print(f"\r{i}/{n}", end="", file=sys.stderr))
     print(file=sys.stderr)

@@ -190,3 +190,16 @@ def test_a_slow_ecu_is_recorded_between_its_samples():
     with pytest.raises(ValueError, match="whole fraction"):
         simulate_sampled("lqr", case=1, t_end=0.1, hardware=Hardware.ecu(500.0),
                          dt_out=0.75e-3)
+
+
+def test_cli_run_on_an_ecu():
+    from typer.testing import CliRunner
+
+    from suspensionlab.cli import app
+
+    r = CliRunner().invoke(app, ["run", "--case", "1", "--t-end", "1.2", "--system", "lqr",
+                                 "--params", "lqr-1kHz", "--hardware", "ecu-1kHz"])
+    assert r.exit_code == 0, r.output
+    assert "limit cycle" in r.output and "zoh 0.001 s" in r.output
+    bad = CliRunner().invoke(app, ["run", "--case", "1", "--hardware", "ecu-3kHz"])
+    assert bad.exit_code == 2 and "ecu-3kHz" in bad.output

@@ -219,7 +219,12 @@ def run(case: int | None = typer.Option(None, "--case",
         method: str = typer.Option("dopri5", "--method", help="dopri5 or rk4"),
         dt: float | None = typer.Option(
             None, "--dt", help="rk4 step, s (required for rk4 on nac/annc: the stability "
-            "check is at rest only; 2e-5 runs Cases 1-4)")) -> None:
+            "check is at rest only; 2e-5 runs Cases 1-4)"),
+        hardware: str | None = typer.Option(
+            None, "--hardware", help="close the loop the way an ECU would (docs/hardware.md):"
+            " ideal, ecu-500Hz, ecu-1kHz or ecu-2kHz"),
+        seed: int = typer.Option(0, "--seed", help="sensor-noise seed (with --hardware)"),
+        ) -> None:
     """Simulate one system on one road (--case or --road) and print its metrics."""
     from .road import case as road_case
     from .road import from_csv
@@ -246,8 +251,20 @@ def run(case: int | None = typer.Option(None, "--case",
             _fail(str(exc))
     try:
         rd = from_csv(road) if road is not None else road_case(case)
-        res = simulate(system, road=rd, t_end=t_end, params=prm, dt_out=dt_out, rtol=rtol,
-                       method=method, dt=dt)
+        if hardware is not None:
+            import warnings
+
+            from .discrete import simulate_sampled
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is printed
+                res = simulate_sampled(system, road=rd, t_end=t_end, params=prm,
+                                       dt_out=dt_out, rtol=rtol, hardware=hardware, seed=seed)
+            if res.diagnostics.get("limit_cycle") is not None:
+                _say(f"{hardware}: {res.limit_cycle.describe()}", err=True)
+        else:
+            res = simulate(system, road=rd, t_end=t_end, params=prm, dt_out=dt_out, rtol=rtol,
+                           method=method, dt=dt)
     except SimulationError as exc:
         _fail_simulation(exc)
     except (ValueError, TypeError) as exc:
@@ -429,7 +446,11 @@ def compare(controllers: str = typer.Option(
             params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
             workers: int = typer.Option(2, "--workers", help="local worker processes"),
             scheduler: str | None = typer.Option(
-                None, "--scheduler", help="address of a trusted Dask scheduler instead")
+                None, "--scheduler", help="address of a trusted Dask scheduler instead"),
+            vehicle: str = typer.Option(
+                "quarter", "--vehicle", help="quarter (default) or full: the full car, "
+                "--params every corner, road specs with :wheels=fl|left|... "
+                "(docs/vehicle.md)")
             ) -> None:
     """The controller arena: every controller on the same plant, roads and scores."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -442,8 +463,10 @@ def compare(controllers: str = typer.Option(
     _echo_params(params, prm, err=True)
     if workers < 1:
         _fail(f"--workers must be >= 1 (got {workers})")
+    if vehicle not in ("quarter", "full"):
+        _fail(f"--vehicle must be quarter or full (got {vehicle!r})")
     try:
-        jobs = plan(controllers, roads, seeds, budgets)
+        jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle)
         if out is not None:
             from .outdir import claim
 
@@ -457,12 +480,14 @@ def compare(controllers: str = typer.Option(
         try:
             df = run_compare(controllers, roads, seeds, budgets, params=prm, workers=workers,
                              scheduler=scheduler,
-                             progress=lambda done, n: bar.update(task, completed=done))
+                             progress=lambda done, n: bar.update(task, completed=done),
+                             vehicle=vehicle)
         except ValueError as exc:
             bar.stop()
             _fail(str(exc))
     lg = league(df)
-    t = Table(title=Text(f"suspensionlab compare: {len(df)} runs"))
+    t = Table(title=Text(f"suspensionlab compare{' --vehicle full' * (vehicle == 'full')}: "
+                         f"{len(df)} runs"))
     for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)", "tire load rms / W",
                 "peak |ST| (m)", "peak u (mA)"):
         t.add_column(col, overflow="fold")
@@ -474,7 +499,12 @@ def compare(controllers: str = typer.Option(
         from .league import write_league
 
         try:
-            write_league(df, out, prm)
+            if vehicle == "full":
+                from .vehicle.arena import write_full_league
+
+                write_full_league(df, out)
+            else:
+                write_league(df, out, prm)
         except (OutputDirError, OSError) as exc:
             _fail(str(exc))
         _say(f"wrote {out}/league.md, league.html, league.csv, runs.csv and figures/")

@@ -73,7 +73,7 @@ N_CTRL = cnac.N_STATES  # xf, XL, 15 weights, beta_hat
 N_STATES = N_PLANT + N_CTRL
 BETA_HAT = N_PLANT + cnac.BETA_HAT
 #: Largest RK4 sub-step of a controller's own states over a sample, s.
-H_CTRL = 1e-4
+H_CTRL = 1e-3
 #: The columns the hardware loop adds to a system's outputs: the commanded current (before
 #: delay, limit and DAC) and what the estimator told the controller.
 HW_OUTPUTS = ("u_cmd", "xs_hat", "vs_hat", "xu_hat", "vu_hat", "PL_hat", "Av_hat", "xr_hat",

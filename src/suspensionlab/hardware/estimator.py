@@ -113,8 +113,21 @@ def measurement_sigmas(hw: Hardware) -> np.ndarray:
     return np.maximum(s, _FLOOR)
 
 
+_DESIGNS: dict[tuple[str, str], KalmanDesign] = {}
+
+
 def design(prm: Params, hw: Hardware) -> KalmanDesign:
-    """The steady-state Kalman filter for the design parameters ``prm`` at ``hw``'s period."""
+    """The steady-state Kalman filter for the design parameters ``prm`` at ``hw``'s period
+    (cached: a Monte Carlo sweep designs it once per design, not once per run)."""
+    key = (prm.model_dump_json(), hw.model_dump_json())
+    if key not in _DESIGNS:
+        if len(_DESIGNS) > 256:
+            _DESIGNS.clear()
+        _DESIGNS[key] = _design(prm, hw)
+    return _DESIGNS[key]
+
+
+def _design(prm: Params, hw: Hardware) -> KalmanDesign:
     A, B, C, D = continuous_model(prm)
     T = 1.0 / hw.rate_hz
     n = N_EST
