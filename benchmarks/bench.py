@@ -279,6 +279,60 @@ def gym_steps(n: int = 3000) -> None:
           flush=True)
 
 
+def fullcar_times(n: int = 2000) -> None:
+    """A 10-s full-car NAC run (Case 1 in phase, every corner's NAC), the passive and
+    skyhook cars on a one-sided pothole, and suspensionlab/FullCar-v0 steps per second:
+    alone (zero action), with the per-corner skyhook policy behind the sensors, and
+    vectorised (SyncVectorEnv of 8)."""
+    import time
+
+    import gymnasium as gym
+    import numpy as np
+
+    import suspensionlab.gym as sg
+    from suspensionlab import simulate
+    from suspensionlab.vehicle.arena import full_road
+
+    simulate("nac", vehicle="full", case=1, t_end=0.05)  # compiled (or loaded)
+    t = time.perf_counter()
+    r = simulate("nac", vehicle="full", case=1, t_end=10.0)
+    print(f"full car NAC, Case 1 in phase, 10 s: {time.perf_counter() - t:.2f} s "
+          f"({r.stats.accepted_steps} steps)", flush=True)
+    rd = full_road("pothole:0.04x1.0@15:wheels=fl", 0)
+    for s in ("passive", "skyhook", "skyhook_modal"):
+        simulate(s, vehicle="full", road=rd, t_end=0.05)
+        t = time.perf_counter()
+        r = simulate(s, vehicle="full", road=rd, t_end=10.0)
+        print(f"full car {s}, pothole under fl, 10 s: {time.perf_counter() - t:.3f} s "
+              f"({r.stats.accepted_steps} steps)", flush=True)
+    env = sg.FullCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0)
+    pol = sg.FullCarPolicy("skyhook", env)
+    zero = np.zeros(4, np.float32)
+    for label, act in (("zero action", lambda o: zero), ("skyhook policy", pol)):
+        sg.episode(env, act, seed=0)  # warm
+        env.record = False
+        obs, _ = env.reset(seed=0)
+        pol.reset()
+        t = time.perf_counter()
+        for _ in range(n):
+            obs = env.step(act(obs))[0]
+        dt = time.perf_counter() - t
+        print(f"gym FullCar-v0, {label}: {n / dt:,.0f} steps/s (one env, one core)",
+              flush=True)
+    envs = gym.vector.SyncVectorEnv([lambda: sg.FullCarEnv(road="iso:C@20:len=100",
+                                                           t_end=n / 1000.0)
+                                     for _ in range(8)])
+    envs.reset(seed=0)
+    a = np.zeros((8, 4), np.float32)
+    envs.step(a)
+    t = time.perf_counter()
+    for _ in range(n // 8):
+        envs.step(a)
+    dt = time.perf_counter() - t
+    print(f"gym FullCar-v0, SyncVectorEnv x 8: {8 * (n // 8) / dt:,.0f} env steps/s",
+          flush=True)
+
+
 if __name__ == "__main__":
     main()
     league_time()
@@ -290,3 +344,4 @@ if __name__ == "__main__":
     tune_throughput()
     hardware_loop_time()
     gym_steps()
+    fullcar_times()

@@ -217,7 +217,7 @@ def test_generated_arguments(name, value):
     elif name == "params":
         assert value is None or isinstance(value, (dict, Params))
     elif name in ("method", "backend"):
-        assert value in ("dopri5", "rk4", "numba", "scipy"), value
+        assert value in ("dopri5", "rk4", "rosenbrock", "auto", "numba", "scipy"), value
     else:
         assert value is None, (name, value)
     assert np.all(np.isfinite(res.xs))

@@ -50,6 +50,8 @@ _COMPILED_MODULES = (
     "controllers/skyhook.py",
     "controllers/lqr.py",
     "controllers/hinf.py",
+    "rosenbrock.py",
+    "vehicle/fullcar.py",
 )
 
 

@@ -56,6 +56,11 @@ class Job:
     seed: int
     budget: str
     t_end: float
+    vehicle: str = "quarter"  # or "full": the full car (suspensionlab.vehicle.arena)
+
+
+#: the vehicles of the arena ("quarter" is the default)
+VEHICLES = ("quarter", "full")
 
 
 def _names(value: Sequence[str] | str, what: str) -> list[str]:
@@ -81,18 +86,27 @@ def _default_t_end(sp) -> float:
 
 
 def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: int = 1,
-         budgets: Sequence[str] | str = BUDGETS, t_end: float | None = None) -> list[Job]:
+         budgets: Sequence[str] | str = BUDGETS, t_end: float | None = None,
+         vehicle: str = "quarter") -> list[Job]:
     """Every run of a league, validated before any work: an unknown controller, a malformed
-    road spec, a bad seed count or budget is refused with one line naming the culprit."""
+    road spec, a bad seed count or budget is refused with one line naming the culprit.
+    ``vehicle="full"``: the full car's systems and road specs (``:wheels=``,
+    :mod:`suspensionlab.vehicle.arena`)."""
     from .events import parse_road_spec
     from .systems import SYSTEMS
 
+    if vehicle not in VEHICLES:
+        raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
+    if vehicle == "full":
+        from .vehicle.arena import parse_full_spec as parse_road_spec  # noqa: F811
+        from .vehicle.simulate import SYSTEM_NAMES as SYSTEMS  # noqa: F811
     ctrls = [c.lower() for c in _names(controllers, "controllers")]
     bad = [c for c in ctrls if c not in SYSTEMS]
     if bad:
         raise ValueError(f"unknown controller {bad[0]!r}; choose from "
                          f"{', '.join(sorted(SYSTEMS))}")
-    specs = [parse_road_spec(r) for r in _names(roads, "roads")]
+    texts = _names(roads, "roads")
+    specs = [parse_road_spec(r) for r in texts]
     if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or \
             not 1 <= seeds <= 1000:
         raise ValueError(f"seeds must be a whole number from 1 to 1000 (got {seeds!r})")
@@ -104,7 +118,7 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
                               or not 0 < t_end <= 600):
         raise ValueError(f"t_end must be a number of seconds in (0, 600] (got {t_end!r})")
     jobs = []
-    for sp in specs:
+    for text, sp in zip(texts, specs):
         end = _default_t_end(sp) if t_end is None else float(t_end)
         if end > 600:
             raise ValueError(f"road {sp.text!r} lasts {end:g} s; the arena runs at most 600 s "
@@ -113,7 +127,8 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
         for s in range(int(seeds) if sp.seeded and own is None else 1):
             for c in ctrls:
                 for b in bud:
-                    jobs.append(Job(c, sp.text, s if own is None else own, b, float(end)))
+                    jobs.append(Job(c, sp.text if vehicle == "quarter" else text.strip(),
+                                    s if own is None else own, b, float(end), vehicle))
     if len(jobs) > 100_000:
         raise ValueError(f"the league has {len(jobs)} runs; at most 100000")
     return jobs
@@ -125,6 +140,10 @@ def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
     from .results import SimulationError
     from .simulate import simulate
 
+    if job.vehicle == "full":
+        from .vehicle.arena import run_full_job
+
+        return run_full_job(job, params)
     prm = params or Params()
     # the budget owns the current limit: "ideal" is unlimited whatever params say
     prm = prm.replace(u_max_mA=rated_current_mA(prm) if job.budget == "rated" else None)
@@ -152,7 +171,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
             roads: Sequence[str] | str = DEFAULT_ROADS, seeds: int = 1,
             budgets: Sequence[str] | str = BUDGETS, params: Params | dict | None = None,
             t_end: float | None = None, workers: int = 2, scheduler: str | None = None,
-            progress: Callable[[int, int], None] | None = None):
+            progress: Callable[[int, int], None] | None = None, vehicle: str = "quarter"):
     """Run the arena and return one row per run as a pandas DataFrame.
 
     Parameters
@@ -175,6 +194,10 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
     scheduler : str, optional
         Address of a trusted Dask scheduler to run on instead.
     progress : callable(done, total), optional
+    vehicle : {"quarter", "full"}
+        The full car: its systems (``skyhook_modal`` too), road specs with ``:wheels=``,
+        :class:`~suspensionlab.vehicle.params.FullCarParams` (a quarter-car Params is every
+        corner) and :func:`suspensionlab.vehicle.comfort.vehicle_scores`.
 
     Returns
     -------
@@ -193,8 +216,13 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
 
     from .simulate import resolve_params
 
-    prm = resolve_params(params)
-    jobs = plan(controllers, roads, seeds, budgets, t_end)
+    if vehicle == "full":
+        from .vehicle.params import resolve_fullcar_params
+
+        prm = resolve_fullcar_params(params)
+    else:
+        prm = resolve_params(params)
+    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
     rows: list[dict[str, Any] | None] = [None] * len(jobs)

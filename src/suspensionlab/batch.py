@@ -26,6 +26,7 @@ from .simulate import (
     _check_numbers,
     _check_work,
     _shown,
+    check_choice,
     check_int,
     check_output_size,
     output_grid,
@@ -96,11 +97,17 @@ OUTPUTS_ON_GRID = None
 _BATCH: dict[str, Any] = {}
 
 
-def _compiled_batch(sysm: System):
-    key = sysm.compiled.name
+def _compiled_batch(sysm: System, method: str = "dopri5"):
+    key = sysm.compiled.name if method == "dopri5" else f"{sysm.compiled.name}_{method}"
     if key not in _BATCH:
-        _BATCH[key] = specialise(_batch_template, f"batch_{key}", parallel=True,
-                                 DOPRI=sysm.compiled.dopri5,
+        if method != "dopri5":  # the very kernel simulate(method=...) calls
+            from . import rosenbrock
+
+            kern = (rosenbrock.kernel(sysm.compiled) if method == "rosenbrock"
+                    else rosenbrock.hybrid(sysm.compiled))
+        else:
+            kern = sysm.compiled.dopri5
+        _BATCH[key] = specialise(_batch_template, f"batch_{key}", parallel=True, DOPRI=kern,
                                  OUTPUTS_ON_GRID=sysm.compiled.outputs_on_grid)
     return _BATCH[key]
 
@@ -159,7 +166,8 @@ def validate_variants(variants: Sequence[Mapping[str, Any]], base: Params) -> li
 def simulate_batch(system: str, variants, case: int | None = None, road: Road | None = None,
                    t_end: float = 3.0, params: Params | dict | None = None,
                    dt_out: float = 1e-3, rtol: float = 1e-6, max_step: float = 1e-2,
-                   max_steps: int = 2_000_000, block: int = 256, threads: int | None = None):
+                   max_steps: int = 2_000_000, block: int = 256, threads: int | None = None,
+                   method: str = "dopri5"):
     """Run N parameter variants of one system on one road; one metrics row per variant.
 
     The arguments are checked as :func:`suspensionlab.simulate` checks them (the same
@@ -179,6 +187,9 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
         further so that a block stays within :data:`MAX_BATCH_BYTES`).
     threads : int, optional
         Numba threads (default: all cores).
+    method : {"dopri5", "rosenbrock", "auto"}
+        The integrator, as in :func:`suspensionlab.simulate`. Each variant's row is
+        bit-identical to its single run.
 
     Returns
     -------
@@ -215,6 +226,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     if threads is not None:
         n_threads = min(check_int("threads", threads, 1, 2**62), n_threads)
     base = resolve_params(params)
+    method = check_choice("method", method, ("dopri5", "rosenbrock", "auto"))
     rd = resolve_road(case, road)
     rd.check_t_end(t_end)  # batch rows have no diagnostics: a table must cover the run
     vlist = _variant_list(variants)
@@ -231,12 +243,12 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     bps = rd.breakpoints(float(t_out[-1]))
     # simulate's step-count check; the stability limit of each variant's loop is not
     # checked up front: a variant that cannot finish is reported in its status row
-    _check_work(sysm.name, base, float(t_out[-1]), n_out, bps.size, "dopri5", None, max_step,
+    _check_work(sysm.name, base, float(t_out[-1]), n_out, bps.size, method, None, max_step,
                 max_steps, False)
     # the parameter columns: every name a variant overrides, in order of appearance
     keys = list(dict.fromkeys(k for v in vlist for k in v))
     ra = rd.arrays
-    fn = _compiled_batch(sysm)
+    fn = _compiled_batch(sysm, method)
     src, idx = _signal_map(sysm)
     old_threads = numba.get_num_threads()
     if threads is not None:

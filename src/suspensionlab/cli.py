@@ -216,7 +216,8 @@ def run(case: int | None = typer.Option(None, "--case",
         json_out: bool = typer.Option(False, "--json", help="print only the metrics JSON"),
         dt_out: float = typer.Option(1e-3, "--dt-out", help="output grid spacing, s"),
         rtol: float = typer.Option(1e-6, "--rtol", help="relative tolerance"),
-        method: str = typer.Option("dopri5", "--method", help="dopri5 or rk4"),
+        method: str = typer.Option("dopri5", "--method", help="dopri5, rk4, rosenbrock "
+                                   "(ROS34PW2, for stiff loops) or auto (docs/numerics.md)"),
         dt: float | None = typer.Option(
             None, "--dt", help="rk4 step, s (required for rk4 on nac/annc: the stability "
             "check is at rest only; 2e-5 runs Cases 1-4)"),
@@ -239,8 +240,8 @@ def run(case: int | None = typer.Option(None, "--case",
         _fail("run needs a road: give --case 1-4 (the paper's roads) or --road FILE.csv")
     if case is not None and case not in (1, 2, 3, 4):
         _fail(f"--case must be 1, 2, 3 or 4 (got {case})")
-    if method not in ("dopri5", "rk4"):
-        _fail(f"--method must be dopri5 or rk4 (got {method!r})")
+    if method not in ("dopri5", "rk4", "rosenbrock", "auto"):
+        _fail(f"--method must be dopri5, rk4, rosenbrock or auto (got {method!r})")
     prm = _load(params)
     if out is not None:  # the output rule (suspensionlab.outdir), before the work
         from .outdir import OutputDirError, claim

@@ -26,7 +26,7 @@ from .systems import get_system
 _STATUS = {NONFINITE: "the state diverged (non-finite or beyond 1e6 x its scale)",
            UNDERFLOW: "the step size fell below its minimum", TOO_MANY: "too many steps"}
 
-METHODS = ("dopri5", "rk4")
+METHODS = ("dopri5", "rk4", "rosenbrock", "auto")
 BACKENDS = ("numba", "scipy")
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _EXPLICIT_SCIPY = ("RK45", "RK23", "DOP853")
@@ -86,14 +86,19 @@ def check_choice(name: str, v: Any, choices: tuple[str, ...]) -> str:
 
 
 def resolve_params(params: Params | dict | str | Path | None) -> Params:
-    """Params from a Params object, a dict of overrides, or a TOML file path."""
+    """Params from a Params object, a dict of overrides, a TOML file path or a preset name
+    (:mod:`suspensionlab.presets`; the rule of :func:`suspensionlab.presets.source`)."""
     if params is None:
         return Params()
     if isinstance(params, Params):
         return params
     if isinstance(params, Mapping):
         return make_params(dict(params))
-    if isinstance(params, (str, Path)):
+    if isinstance(params, str):
+        from . import presets
+
+        return presets.resolve(params)
+    if isinstance(params, Path):
         return load_params(params)
     raise TypeError("params must be a Params, a dict of overrides or the path of a TOML file "
                     f"(got {_shown(params)})")
@@ -215,11 +220,13 @@ def _initial_state(sysm, prm: Params, x0: Any, xlim: np.ndarray) -> np.ndarray:
 
 def simulate(system: str = "nac", case: int | None = None, road: Road | None = None,
              t_end: float = 3.0, params: Params | dict | str | Path | None = None,
-             dt_out: float = 1e-3, method: Literal["dopri5", "rk4"] = "dopri5",
+             dt_out: float = 1e-3,
+             method: Literal["dopri5", "rk4", "rosenbrock", "auto"] = "dopri5",
              rtol: float = 1e-6, atol_scale: float | None = None, max_step: float = 1e-2,
              dt: float | None = None, backend: Literal["numba", "scipy"] = "numba",
              scipy_method: str | None = None, max_steps: int = 10_000_000,
-             x0: dict[str, float] | None = None) -> Result:
+             x0: dict[str, float] | None = None,
+             vehicle: Literal["quarter", "full"] = "quarter") -> Result:
     """Simulate one system on one road.
 
     Every argument is checked before the run starts. Numbers may be Python or NumPy ints
@@ -241,8 +248,11 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
         Default: the calibrated defaults of :class:`~suspensionlab.params.Params`.
     dt_out : float
         Output grid spacing, s, in (0, t_end].
-    method : {"dopri5", "rk4"}
-        Adaptive Dormand-Prince 5(4) (default), or classical RK4 with the fixed step ``dt``.
+    method : {"dopri5", "rk4", "rosenbrock", "auto"}
+        Adaptive Dormand-Prince 5(4) (default), classical RK4 with the fixed step ``dt``,
+        the L-stable Rosenbrock-W method ROS34PW2 (:mod:`suspensionlab.rosenbrock`, for
+        stiff loops), or ``"auto"``: DP5(4) that switches to ROS34PW2 wherever it is held
+        at its stability limit by the loop's fastest mode, and back (docs/numerics.md).
     rtol : float
         Relative tolerance of the adaptive methods, in [1e-13, 0.1].
     atol_scale : float, optional
@@ -268,6 +278,11 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
         mode, is refused before it starts.
     x0 : dict, optional
         Initial values of some states by name (default: rest at static equilibrium).
+    vehicle : {"quarter", "full"}
+        The quarter car (default) or the full car with the controller at every corner
+        (:func:`suspensionlab.vehicle.simulate.simulate_full`: ``road`` may then be a
+        four-wheel ``Road4``, ``params`` a ``FullCarParams``; it returns a
+        ``FullCarResult`` with columns ``heave``, ``pitch``, ``roll``, ``ST_fl``, ...).
 
     Returns
     -------
@@ -299,6 +314,11 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     >>> res.metrics["liftoff_intervals"] != []
     True
     """
+    if check_choice("vehicle", vehicle, ("quarter", "full")) == "full":
+        from .vehicle.simulate import simulate_full
+
+        return simulate_full(system, case, road, t_end, params, dt_out, method, rtol,
+                             atol_scale, max_step, dt, backend, scipy_method, max_steps, x0)
     if not isinstance(system, str):
         raise TypeError(f"system must be 'passive', 'nac' or 'annc' (got {_shown(system)})")
     sysm = get_system(system)
@@ -345,11 +365,19 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     t_out = output_grid(t_end, dt_out)
     bps = rd.breakpoints(float(t_out[-1]))
     _check_work(sysm.name, prm, float(t_out[-1]), t_out.size, bps.size, method, dt, max_step,
-                max_steps, backend == "numba" or scipy_method in _EXPLICIT_SCIPY)
+                max_steps, (backend == "numba" and method in ("dopri5", "rk4"))
+                or scipy_method in _EXPLICIT_SCIPY)
     p = sysm.pack(prm)
     ra = rd.arrays
     comp = sysm.compiled
-    if backend == "numba" and method == "dopri5":
+    if backend == "numba" and method in ("rosenbrock", "auto"):
+        from . import rosenbrock
+
+        kern = rosenbrock.kernel(comp) if method == "rosenbrock" else rosenbrock.hybrid(comp)
+        X, status, tf, xf, st = kern(x_init, p, ra, t_out, bps, rtol, atol, xlim, max_step,
+                                     1e-12, max_steps, _P, sysm.n_work)
+        detail = ""
+    elif backend == "numba" and method == "dopri5":
         X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
                                             max_step, 1e-12, max_steps, _P, sysm.n_work)
         detail = ""

@@ -1,0 +1,366 @@
+"""Full-car systems and ``simulate(system, vehicle="full", ...)`` (docs/vehicle.md).
+
+Every registered quarter-car controller runs per corner (decentralised): each corner has its
+own controller states (the NAC: its own filter, landing tire, networks and beta_hat) and
+measures its own corner (xs, vs the body point above it). ``skyhook_modal`` instead uses the
+body's heave, pitch and roll rates (an inertial measurement unit) and distributes the modal
+skyhook forces to the corners (docs/vehicle.md eq. V7).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..controllers import CONTROLLERS, Controller
+from ..controllers.base import MEASURABLE
+from ..controllers.skyhook import SIGNAL_NAMES as SKY_SIGNALS
+from ..engine import _P, NONFINITE, OK, TOO_MANY, Compiled
+from ..params import Params
+from ..results import SimulationError, SolverStats
+from ..road import Road
+from ..systems import _effective, get_system, plant_scale
+from .fullcar import (
+    BODY_OUTPUTS,
+    CORNER_OUTPUTS,
+    FC_CMOD,
+    FC_DIST,
+    FC_HEADER,
+    FC_IXX,
+    FC_IYY,
+    FC_M,
+    FC_X,
+    FC_Y,
+    N_FC_P,
+    N_PC,
+    PASSIVE_CORNER_OUTPUTS,
+    compiled_pair,
+    distribution,
+    modal_sky_signals,
+    modal_sky_u,
+)
+from .params import CORNERS, FullCarParams, resolve_fullcar_params
+from .result import CORNER_COLUMNS, FullCarResult
+from .road4 import Road4, in_phase
+
+BODY_STATES = ("heave", "heave_rate", "pitch", "pitch_rate", "roll", "roll_rate")
+MODAL_SKY = "skyhook_modal"
+FULL_CAR_METHODS = ("dopri5", "rk4")
+"""The integrators of the full car (``simulate``'s others are quarter-car only)."""
+_SKY_MEASURES = ("vs", "vu", "PL", "Av")
+
+
+@dataclass(frozen=True)
+class FullCarSystem:
+    """A full-car closed loop (or the passive car): its compiled right-hand side, how to pack
+    a corner, start and scale it."""
+
+    name: str
+    description: str
+    state_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    compiled: Compiled
+    corner_pack: Callable[[Params], np.ndarray]
+    corner_x0: Callable[[Params], np.ndarray]
+    corner_scale: Callable[[Params], np.ndarray]
+    n_corner: int  # plant states per corner
+    nc: int  # controller states per corner
+    n_work: int
+    quarter: str  # the quarter-car system whose loop the step check linearises
+    controller: Controller | None = None
+
+    @property
+    def is_controller(self) -> bool:
+        return self.n_corner == 4
+
+    def effective(self, fc: FullCarParams) -> FullCarParams:
+        """``fc`` with every corner's values fixed by the controller (ablations)."""
+        if self.controller is None or not self.controller.fixed:
+            return fc
+        return fc.replace(**{w: _effective(self.controller, p)
+                             for w, p in zip(CORNERS, fc.corners)})
+
+    def pack(self, fc: FullCarParams) -> np.ndarray:
+        """The full car's parameter vector: header, then each corner's packed vector."""
+        p = np.zeros(N_FC_P)
+        p[FC_M], p[FC_IYY], p[FC_IXX] = fc.body_mass, fc.I_yy, fc.I_xx
+        for i, (x, y) in enumerate(fc.positions):
+            p[FC_X + i] = x
+            p[FC_Y + i] = y
+        p[FC_DIST:FC_DIST + 12] = distribution(fc.positions).ravel()
+        p[FC_CMOD:FC_CMOD + 3] = fc.modal_sky_gains()
+        for i, prm in enumerate(fc.corners):
+            p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC] = self.corner_pack(prm)
+        return p
+
+    def initial_state(self, fc: FullCarParams) -> np.ndarray:
+        """Rest at static equilibrium; the controllers' own initial states."""
+        n = 6 + 4 * self.n_corner
+        ctrl = [self.corner_x0(p) for p in fc.corners]
+        return np.concatenate([np.zeros(n), *ctrl])
+
+    def tolerances(self, fc: FullCarParams, rtol: float,
+                   atol_scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(atol, xlim) per state, as the quarter car's (1e6 x scale; 1e9 for controller
+        states)."""
+        body = np.array([0.01, 0.1, 0.01, 0.1, 0.01, 0.1])
+        plant = [plant_scale(p)[2:2 + self.n_corner] for p in fc.corners]
+        ctrl = [self.corner_scale(p) for p in fc.corners]
+        scale = np.concatenate([body, *plant, *ctrl])
+        n_plant = 6 + 4 * self.n_corner
+        atol = (rtol if atol_scale is None else atol_scale) * scale
+        xlim = 1e6 * scale * np.where(np.arange(scale.size) < n_plant, 1.0, 1e3)
+        return atol, xlim
+
+
+def _names(per_corner: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(f"{n}_{w}" for w in CORNERS for n in per_corner)
+
+
+def _passive() -> FullCarSystem:
+    rhs, outputs, n_wk = compiled_pair("passive", passive=True)
+    return FullCarSystem(
+        "passive", "passive full car: spring, damper and tire at every corner",
+        BODY_STATES + _names(("xu", "vu")), BODY_OUTPUTS + _names(PASSIVE_CORNER_OUTPUTS),
+        Compiled("fullcar_passive", rhs, outputs), lambda prm: _pack_quarter(prm),
+        lambda prm: np.zeros(0), lambda prm: np.zeros(0), 2, 0, n_wk, "passive")
+
+
+def _pack_quarter(prm: Params) -> np.ndarray:
+    from ..layout import pack
+
+    return pack(prm)
+
+
+def _controlled(ctrl: Controller) -> FullCarSystem:
+    law = ctrl.law
+    rhs, outputs, n_wk = compiled_pair(law.name, law=law.law, signals=law.signals,
+                                       mask=law.mask, nc=len(ctrl.state_names),
+                                       n_sig=len(ctrl.signal_names), n_work=law.n_work)
+    name = "closed_loop" if law.name == "nac" else f"loop_{law.name}"
+    return FullCarSystem(
+        ctrl.name, ctrl.description + " (at every corner, decentralised)",
+        BODY_STATES + _names(("xu", "vu", "PL", "Av")) + _names(ctrl.state_names),
+        BODY_OUTPUTS + _names(CORNER_OUTPUTS + ctrl.signal_names),
+        _compiled(f"fullcar_{name}", rhs, outputs),
+        lambda prm, c=ctrl: c.pack(_effective(c, prm)), ctrl.initial_state,
+        ctrl.state_scale, 4, len(ctrl.state_names), n_wk, ctrl.name, ctrl)
+
+
+def _modal_sky() -> FullCarSystem:
+    mask = np.array([1.0 if m in _SKY_MEASURES else 0.0 for m in MEASURABLE])
+    rhs, outputs, n_wk = compiled_pair(MODAL_SKY, corner_u=modal_sky_u,
+                                       corner_signals=modal_sky_signals, mask=mask, nc=0,
+                                       n_sig=len(SKY_SIGNALS), n_work=0)
+    sky = CONTROLLERS["skyhook"]
+    return FullCarSystem(
+        MODAL_SKY, "modal skyhook on heave, pitch and roll (body rates from an IMU), the "
+        "corner forces tracked through PL as the quarter-car skyhook",
+        BODY_STATES + _names(("xu", "vu", "PL", "Av")),
+        BODY_OUTPUTS + _names(CORNER_OUTPUTS + SKY_SIGNALS),
+        _compiled(f"fullcar_{MODAL_SKY}", rhs, outputs), sky.pack,
+        lambda prm: np.zeros(0), lambda prm: np.zeros(0), 4, 0, n_wk, "skyhook", None)
+
+
+_COMPILED: dict[str, Compiled] = {}
+
+
+def _compiled(name: str, rhs, outputs) -> Compiled:
+    if name not in _COMPILED:
+        _COMPILED[name] = Compiled(name, rhs, outputs)
+    return _COMPILED[name]
+
+
+_SYSTEMS: dict[str, FullCarSystem] = {}
+SYSTEM_NAMES = ("passive", *CONTROLLERS, MODAL_SKY)
+"""Every full-car system: the passive car, each registered controller per corner and the
+modal skyhook."""
+
+
+def get_full_system(name: str) -> FullCarSystem:
+    """The full-car system ``name`` (built on first use); a clear error for an unknown one."""
+    if not isinstance(name, str):
+        raise TypeError(f"system must be a string naming one of {', '.join(SYSTEM_NAMES)} "
+                        f"(got {type(name).__name__})")
+    key = name.lower()
+    if key not in SYSTEM_NAMES:
+        raise ValueError(f"unknown full-car system {name!r}; choose one of "
+                         f"{', '.join(SYSTEM_NAMES)}")
+    if key not in _SYSTEMS:
+        _SYSTEMS[key] = (_passive() if key == "passive" else _modal_sky() if key == MODAL_SKY
+                         else _controlled(CONTROLLERS[key]))
+    return _SYSTEMS[key]
+
+
+def resolve_road4(case: int | None, road: Road | Road4 | None) -> Road4:
+    """The four-wheel road: a Road4 as given, a Road (or Case n) under all four wheels in
+    phase; neither: Case 1 in phase."""
+    from ..simulate import resolve_road
+
+    if isinstance(road, Road4):
+        if case is not None:
+            raise ValueError("give either case= or road=, not both")
+        return road
+    if road is not None and not isinstance(road, Road):
+        raise TypeError(f"road must be a Road4 (suspensionlab.vehicle.road4) or a Road (the "
+                        f"same road under all four wheels) (got {type(road).__name__})")
+    return in_phase(resolve_road(case, road))
+
+
+def _initial_state(sysm: FullCarSystem, fc: FullCarParams, x0: Any,
+                   xlim: np.ndarray) -> np.ndarray:
+    from ..simulate import _initial_state as quarter_x0
+
+    shim = type("S", (), {"initial_state": staticmethod(lambda prm: sysm.initial_state(fc)),
+                          "state_names": sysm.state_names, "name": f"the full car {sysm.name}"})
+    return quarter_x0(shim, fc, x0, xlim)
+
+
+def simulate_full(system: str = "passive", case: int | None = None,
+                  road: Road | Road4 | None = None, t_end: float = 3.0,
+                  params: FullCarParams | Params | dict | None = None, dt_out: float = 1e-3,
+                  method: str = "dopri5", rtol: float = 1e-6,
+                  atol_scale: float | None = None, max_step: float = 1e-2,
+                  dt: float | None = None, backend: str = "numba",
+                  scipy_method: str | None = None, max_steps: int = 10_000_000,
+                  x0: dict[str, float] | None = None) -> FullCarResult:
+    """Simulate the full car: ``simulate(system, vehicle="full", ...)`` lands here.
+
+    Arguments are those of :func:`suspensionlab.simulate` (checked the same way), except:
+
+    Parameters
+    ----------
+    system : str
+        "passive", any registered controller (run at every corner) or "skyhook_modal".
+    road : Road4 or Road, optional
+        A four-wheel road (:mod:`suspensionlab.vehicle.road4`); a Road or ``case`` runs under
+        all four wheels in phase (heave input). Default: Case 1 in phase.
+    params : FullCarParams, Params or dict, optional
+        The car; a quarter-car Params is used at every corner (default geometry); a dict
+        holds FullCarParams fields.
+    x0 : dict, optional
+        Initial values of some states by name (``heave``, ``pitch_rate``, ``xu_fl``, ...).
+
+    Returns
+    -------
+    FullCarResult
+    """
+    from ..simulate import (
+        _STATUS,
+        BACKENDS,
+        SCIPY_METHODS,
+        _check_numbers,
+        _check_work,
+        check_choice,
+        check_int,
+        check_output_size,
+        check_real,
+        output_grid,
+    )
+
+    sysm = get_full_system(system)
+    method = check_choice("method", method, FULL_CAR_METHODS)
+    backend = check_choice("backend", backend, BACKENDS)
+    t_end, dt_out, rtol, max_step, dt = _check_numbers(t_end, dt_out, rtol, max_step, dt)
+    if atol_scale is not None:
+        atol_scale = check_real("atol_scale", atol_scale)
+        if not 1e-20 <= atol_scale <= 1.0:
+            raise ValueError(f"atol_scale must be in [1e-20, 1] (got {atol_scale:g})")
+    max_steps = check_int("max_steps", max_steps, 1, 2**62)
+    if backend == "scipy":
+        if method != "dopri5":
+            raise ValueError("method applies to the numba backend; the scipy backend uses "
+                             "scipy_method")
+        scipy_method = check_choice("scipy_method", "RK45" if scipy_method is None
+                                    else scipy_method, SCIPY_METHODS)
+    elif scipy_method is not None:
+        raise ValueError("scipy_method applies to backend='scipy' only")
+    if method == "rk4" and dt is None:
+        raise ValueError("method='rk4' on the full car needs an explicit dt (the passive "
+                         "quarter car's 1e-4 s, 2e-5 s with a controller), or use dopri5")
+    if method != "rk4" and dt is not None:
+        raise ValueError("dt is the step of method='rk4'; dopri5 chooses its own steps "
+                         "(bound them with max_step)")
+    fc = sysm.effective(resolve_fullcar_params(params))
+    rd = resolve_road4(case, road)
+    if sysm.controller is not None and sysm.controller.law.name == "nac":
+        for w, p in zip(CORNERS, fc.corners):
+            if p.Ct <= 0:
+                raise ValueError(f"{w}: Ct must be > 0 N s/m for the NAC family: the landing "
+                                 "tire (eq. 13) divides by it")
+    n_signals = len(sysm.state_names) + len(sysm.output_names)
+    check_output_size(t_end, dt_out, n_signals)
+    atol, xlim = sysm.tolerances(fc, rtol, atol_scale)
+    x_init = _initial_state(sysm, fc, x0, xlim)
+    t_out = output_grid(t_end, dt_out)
+    note = _road_end_note(rd, float(t_out[-1]))
+    bps = rd.breakpoints(float(t_out[-1]))
+    explicit = backend == "numba" or scipy_method in ("RK45", "RK23", "DOP853")
+    for prm in dict.fromkeys(fc.corners):  # the corners' loops, linearised at rest
+        _check_work(sysm.quarter, get_system(sysm.quarter).effective(prm), float(t_out[-1]),
+                    t_out.size, bps.size, method, dt, max_step, max_steps, explicit)
+    p = sysm.pack(fc)
+    ra = rd.arrays
+    comp = sysm.compiled
+    detail = ""
+    if backend == "numba" and method == "dopri5":
+        X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
+                                            max_step, 1e-12, max_steps, _P, sysm.n_work)
+    elif backend == "numba":
+        X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
+                                         sysm.n_work)
+    else:
+        X, status, tf, xf, st, detail = comp.scipy(x_init, p, ra, t_out, bps, rtol, atol,
+                                                   xlim, max_step, scipy_method, max_steps)
+    if status != OK:
+        state = dict(zip(sysm.state_names, map(float, xf)))
+        if method == "rk4" and status == NONFINITE:
+            msg = f"full car {system}: rk4 with dt = {dt:g} s diverged"
+        elif status == TOO_MANY:
+            msg = f"full car {system}: too many steps (max_steps = {max_steps})"
+        else:
+            msg = f"full car {system}: {_STATUS.get(status, status)}"
+            if detail:
+                msg += f" ({detail})"
+        raise SimulationError(msg, float(tf), state)
+    stats = SolverStats(scipy_method if backend == "scipy" else method, backend, int(st[0]),
+                        None if st[1] < 0 else int(st[1]), int(st[2]))
+    Y = comp.outputs_on_grid(t_out, X, p, ra, len(sysm.output_names))
+    return build_full_result(sysm, rd, fc, t_out, X, Y, stats,
+                             {"road_held_after_s": note} if note is not None else {})
+
+
+def _road_end_note(rd: Road4, t_end: float) -> float | None:
+    import warnings
+
+    end = rd.end_time()
+    if t_end > end + 1e-9 * max(1.0, abs(end)):
+        warnings.warn(f"road {rd.name!r}: a wheel's table road ends at t = {end:g} s, before "
+                      f"t_end = {t_end:g} s; past it that road holds its last value",
+                      RuntimeWarning, stacklevel=3)
+        return float(end)
+    return None
+
+
+def build_full_result(sysm: FullCarSystem, rd: Road4, fc: FullCarParams, t_out, X, Y,
+                      stats, diagnostics: dict[str, Any]) -> FullCarResult:
+    """A FullCarResult from the states X and outputs Y on the grid t_out."""
+    sig: dict[str, np.ndarray] = {"t": t_out}
+    for i, name in enumerate(sysm.state_names):
+        sig[name] = X[:, i]
+    for i, name in enumerate(sysm.output_names):
+        sig[name] = Y[:, i]
+    for w in CORNERS:
+        for c in ("PL", "Av", "u"):
+            sig.setdefault(f"{c}_{w}", np.zeros_like(t_out))
+    known = {"t", *BODY_STATES, "heave_acc", "pitch_acc", "roll_acc",
+             *(f"{c}_{w}" for w in CORNERS for c in CORNER_COLUMNS)}
+    extra = tuple(n for n in sig if n not in known)
+    return FullCarResult(sysm.name, rd, fc, sig, stats, extra, dict(diagnostics))
+
+
+__all__ = ["FullCarSystem", "SYSTEM_NAMES", "get_full_system", "simulate_full",
+           "resolve_road4"]
