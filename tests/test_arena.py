@@ -152,3 +152,19 @@ def test_cli_compare(tmp_path):
     busy = run(app, ["compare", "--controllers", "passive", "--roads", "case1", "--out",
                      str(tmp_path / "mine")])
     assert busy.exit_code == 2 and (tmp_path / "mine" / "thesis.txt").read_text() == "x"
+
+
+def test_a_run_shorter_than_the_mtvv_window_still_scores():
+    """MTVV needs a 1-s running window: a shorter record gets NaN there, the rest scores."""
+    r = simulate("passive", case=1, t_end=0.8)
+    s = scores(r)
+    assert np.isnan(s["mtvv"]) and s["aw_rms"] > 0 and np.isfinite(s["vdv"])
+
+
+def test_a_league_of_passive_alone_is_written_without_relative_figures(tmp_path):
+    from suspensionlab.league import write_league
+
+    df = compare(["passive"], ["case1"])
+    write_league(df, tmp_path / "lg")
+    names = {p.name for p in (tmp_path / "lg").rglob("*")}
+    assert "league.md" in names and not any(n.startswith("relative_") for n in names)

@@ -75,6 +75,15 @@ def league_html(md: str) -> str:
             f"{body}</body></html>\n")
 
 
+def relative_figures(lg) -> dict[str, Any]:
+    """The figures relative to passive, one per budget: none without passive or without a
+    controller to compare with it."""
+    ctrls = set(lg.controller)
+    if "passive" not in ctrls or len(ctrls) < 2:
+        return {}
+    return {f"relative_{b}": (fig_relative, (lg, b)) for b in dict.fromkeys(lg.budget)}
+
+
 def fig_relative(lg, budget: str):
     """Bars of BAR_KEYS relative to passive, per road, one bar per controller."""
     import matplotlib.pyplot as plt
@@ -219,8 +228,7 @@ def write_league(df, out: str | Path, params=None) -> dict[str, Path]:
     lg = league(df)
     md = league_markdown(lg)
     names = ["runs.csv", "league.csv", "league.md", "league.html"]
-    figs: dict[str, Any] = {f"relative_{b}": (fig_relative, (lg, b))
-                            for b in dict.fromkeys(lg.budget)}
+    figs = relative_figures(lg)
     figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg,))
     iso = [r for r in dict.fromkeys(df.road) if r.lower().startswith("iso")]
     spectral = spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params) if iso else {}

@@ -5,7 +5,8 @@ Every score is computed over the whole record of a :class:`~suspensionlab.result
 
 Comfort (ISO 2631-1, :mod:`suspensionlab.comfort`) of the body acceleration ``as`` (m/s^2):
     ``aw_rms`` (Wk-weighted r.m.s., m/s^2), ``vdv`` (m/s^1.75), ``mtvv`` (1 s running r.m.s.,
-    m/s^2), ``crest_factor`` (-), and the unweighted ``rms_accel`` of the metric dict.
+    m/s^2; NaN for a record shorter than 1 s), ``crest_factor`` (-), and the unweighted
+    ``rms_accel`` of the metric dict.
 Road holding:
     ``tire_load_rms`` = RMS(F_contact - W) / W (-), the dynamic tire load that the road
     actually sees (the contact force, eq. 2, never below zero);
@@ -68,7 +69,14 @@ def scores(res) -> dict[str, Any]:
         raise ValueError("scores need a record of at least two samples")
     fs = 1.0 / float(t[1] - t[0])
     prm = res.params
-    c = comfort.evaluate(res["as"], fs, "Wk")
+    try:
+        c = comfort.evaluate(res["as"], fs, "Wk")
+    except ValueError as exc:  # shorter than MTVV's 1-s window: the rest still applies
+        if "integration time" not in str(exc):
+            raise
+        a = res["as"]
+        c = {"aw_rms": comfort.weighted_rms(a, fs), "vdv": comfort.vdv(a, fs),
+             "mtvv": math.nan, "crest_factor": comfort.crest_factor(a, fs)}
     W = prm.W
     dyn = res["F_contact"] - W
     air = res["F_contact"] <= 0.0

@@ -127,7 +127,7 @@ def write_full_league(df, out) -> dict[str, Any]:
     from .. import outdir
     from ..arena import league
     from ..figures import save_both
-    from ..league import fig_comfort_vs_holding, fig_relative, league_html, league_markdown
+    from ..league import fig_comfort_vs_holding, league_html, league_markdown, relative_figures
 
     out = outdir.claim(out, "compare")
     lg = league(df)
@@ -137,8 +137,7 @@ def write_full_league(df, out) -> dict[str, Any]:
         "point (ISO 2631-1 Wk, vertical); road holding, travel and current: the worst of the "
         "four corners; supply power: the sum (docs/vehicle.md).", 1)
     names = ["runs.csv", "league.csv", "league.md", "league.html"]
-    figs: dict[str, Any] = {f"relative_{b}": (fig_relative, (lg, b))
-                            for b in dict.fromkeys(lg.budget)}
+    figs: dict[str, Any] = relative_figures(lg)
     figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg,))
     files = names + [f"figures/{k}.{e}" for k in figs for e in ("png", "svg")]
     outdir.check_free(out, files)
