@@ -422,8 +422,9 @@ allowed range [1, 100000] (got -1.0)
         ``b3_scale``."""
         if self.design_gains == "printed":
             return self.b3_scale
-        return self.b3_scale * 2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho) * (
-            self.Ch / (self.Vt * self.Cv))
+        # the nominal product in its original order (bit-identical runs at b3_scale = 1)
+        return self.b3_scale * (2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho)
+                                * self.Ch / (self.Vt * self.Cv))
 
     def replace(self, **changes: Any) -> Params:
         """A validated copy with some fields changed.
