@@ -242,9 +242,9 @@ def hardware_loop_time() -> None:
                   f"sample, {r.stats.accepted_steps} plant steps, {lc})", flush=True)
 
 
-def gym_steps(n: int = 3000) -> None:
-    """Steps per second of suspensionlab/QuarterCar-v0: alone (zero action), with the LQR
-    policy behind the sensors, and vectorised (SyncVectorEnv of 8)."""
+def _gym_rates(name: str, make, policies, n_act: int, n: int) -> None:
+    """Print steps/s of the env ``make()`` under each (label, policy), and of a SyncVectorEnv
+    of 8 with a zero action."""
     import time
 
     import gymnasium as gym
@@ -252,31 +252,43 @@ def gym_steps(n: int = 3000) -> None:
 
     import suspensionlab.gym as sg
 
-    env = sg.QuarterCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0)
-    pol = sg.ControllerPolicy("lqr", env, {"lqr_u_ref_mA": 1.0})
-    zero = np.zeros(1, np.float32)
-    for label, act in (("zero action", lambda o: zero), ("LQR policy", pol)):
+    env = make()
+    for label, act in policies(env):
         sg.episode(env, act, seed=0)  # warm
+        env.record = False
         obs, _ = env.reset(seed=0)
-        pol.reset()
+        if hasattr(act, "reset"):
+            act.reset()
         t = time.perf_counter()
         for _ in range(n):
             obs = env.step(act(obs))[0]
         dt = time.perf_counter() - t
-        print(f"gym QuarterCar-v0, {label}: {n / dt:,.0f} steps/s (one env, one core)",
-              flush=True)
-    envs = gym.vector.SyncVectorEnv([lambda: sg.QuarterCarEnv(road="iso:C@20:len=100",
-                                                              t_end=n / 1000.0)
-                                     for _ in range(8)])
+        print(f"gym {name}, {label}: {n / dt:,.0f} steps/s (one env, one core)", flush=True)
+    envs = gym.vector.SyncVectorEnv([make for _ in range(8)])
     envs.reset(seed=0)
-    a = np.zeros((8, 1), np.float32)
+    a = np.zeros((8, n_act), np.float32)
     envs.step(a)
     t = time.perf_counter()
     for _ in range(n // 8):
         envs.step(a)
     dt = time.perf_counter() - t
-    print(f"gym QuarterCar-v0, SyncVectorEnv x 8: {8 * (n // 8) / dt:,.0f} env steps/s",
-          flush=True)
+    print(f"gym {name}, SyncVectorEnv x 8: {8 * (n // 8) / dt:,.0f} env steps/s", flush=True)
+
+
+def gym_steps(n: int = 3000) -> None:
+    """Steps per second of suspensionlab/QuarterCar-v0: alone (zero action), with the LQR
+    policy behind the sensors, and vectorised (SyncVectorEnv of 8)."""
+    import numpy as np
+
+    import suspensionlab.gym as sg
+
+    zero = np.zeros(1, np.float32)
+    _gym_rates("QuarterCar-v0",
+               lambda: sg.QuarterCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0),
+               lambda env: (("zero action", lambda o: zero),
+                            ("LQR policy", sg.ControllerPolicy("lqr", env,
+                                                               {"lqr_u_ref_mA": 1.0}))),
+               1, n)
 
 
 def fullcar_times(n: int = 2000) -> None:
@@ -286,7 +298,6 @@ def fullcar_times(n: int = 2000) -> None:
     vectorised (SyncVectorEnv of 8)."""
     import time
 
-    import gymnasium as gym
     import numpy as np
 
     import suspensionlab.gym as sg
@@ -305,32 +316,12 @@ def fullcar_times(n: int = 2000) -> None:
         r = simulate(s, vehicle="full", road=rd, t_end=10.0)
         print(f"full car {s}, pothole under fl, 10 s: {time.perf_counter() - t:.3f} s "
               f"({r.stats.accepted_steps} steps)", flush=True)
-    env = sg.FullCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0)
-    pol = sg.FullCarPolicy("skyhook", env)
     zero = np.zeros(4, np.float32)
-    for label, act in (("zero action", lambda o: zero), ("skyhook policy", pol)):
-        sg.episode(env, act, seed=0)  # warm
-        env.record = False
-        obs, _ = env.reset(seed=0)
-        pol.reset()
-        t = time.perf_counter()
-        for _ in range(n):
-            obs = env.step(act(obs))[0]
-        dt = time.perf_counter() - t
-        print(f"gym FullCar-v0, {label}: {n / dt:,.0f} steps/s (one env, one core)",
-              flush=True)
-    envs = gym.vector.SyncVectorEnv([lambda: sg.FullCarEnv(road="iso:C@20:len=100",
-                                                           t_end=n / 1000.0)
-                                     for _ in range(8)])
-    envs.reset(seed=0)
-    a = np.zeros((8, 4), np.float32)
-    envs.step(a)
-    t = time.perf_counter()
-    for _ in range(n // 8):
-        envs.step(a)
-    dt = time.perf_counter() - t
-    print(f"gym FullCar-v0, SyncVectorEnv x 8: {8 * (n // 8) / dt:,.0f} env steps/s",
-          flush=True)
+    _gym_rates("FullCar-v0",
+               lambda: sg.FullCarEnv(road="iso:C@20:len=100", t_end=n / 1000.0),
+               lambda env: (("zero action", lambda o: zero),
+                            ("skyhook policy", sg.FullCarPolicy("skyhook", env))),
+               4, n)
 
 
 if __name__ == "__main__":

@@ -219,19 +219,30 @@ def spectral_runs(controllers, road: str, params=None) -> dict[str, Any]:
     return out
 
 
-def write_league(df, out: str | Path, params=None) -> dict[str, Path]:
-    """Write the league files and figures of ``df`` (rows of :func:`compare`) into ``out``."""
+FULL_CAR_HEADER = (
+    "# suspensionlab compare --vehicle full: the league\n\nComfort at the driver's seat "
+    "point (ISO 2631-1 Wk, vertical); road holding, travel and current: the worst of the "
+    "four corners; supply power: the sum (docs/vehicle.md).")
+
+
+def write_league(df, out: str | Path, params=None,
+                 vehicle: str = "quarter") -> dict[str, Path]:
+    """Write the league files and figures of ``df`` (rows of :func:`compare`) into ``out``
+    (for the full car, without the quarter car's spectral figures)."""
     from .arena import league
     from .figures import save_both
 
     out = outdir.claim(out, "compare")
     lg = league(df)
     md = league_markdown(lg)
+    if vehicle == "full":
+        md = md.replace("# suspensionlab compare: the league", FULL_CAR_HEADER, 1)
     names = ["runs.csv", "league.csv", "league.md", "league.html"]
     figs = relative_figures(lg)
     figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg,))
     iso = [r for r in dict.fromkeys(df.road) if r.lower().startswith("iso")]
-    spectral = spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params) if iso else {}
+    spectral = (spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params)
+                if iso and vehicle != "full" else {})
     if spectral:
         figs["psd"] = (fig_psd, (spectral, iso[0]))
         figs["transmissibility"] = (fig_transmissibility, (spectral, iso[0]))

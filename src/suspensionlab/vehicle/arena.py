@@ -124,31 +124,6 @@ def write_full_league(df, out) -> dict[str, Any]:
     """The league files of a full-car compare in ``out`` (claimed for ``compare``): runs.csv,
     league.csv, league.md, league.html and the relative and comfort-vs-holding figures (the
     quarter car's spectral figures are not drawn for the car)."""
-    from .. import outdir
-    from ..arena import league
-    from ..figures import save_both
-    from ..league import fig_comfort_vs_holding, league_html, league_markdown, relative_figures
+    from ..league import write_league
 
-    out = outdir.claim(out, "compare")
-    lg = league(df)
-    md = league_markdown(lg).replace(
-        "# suspensionlab compare: the league",
-        "# suspensionlab compare --vehicle full: the league\n\nComfort at the driver's seat "
-        "point (ISO 2631-1 Wk, vertical); road holding, travel and current: the worst of the "
-        "four corners; supply power: the sum (docs/vehicle.md).", 1)
-    names = ["runs.csv", "league.csv", "league.md", "league.html"]
-    figs: dict[str, Any] = relative_figures(lg)
-    figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg,))
-    files = names + [f"figures/{k}.{e}" for k in figs for e in ("png", "svg")]
-    outdir.check_free(out, files)
-    outdir.record(out, files)
-    outdir.atomic_write(out / "runs.csv", lambda f: df.to_csv(f, index=False))
-    outdir.atomic_write(out / "league.csv", lambda f: lg.to_csv(f, index=False))
-    outdir.atomic_write(out / "league.md", lambda f: f.write(md))
-    outdir.atomic_write(out / "league.html", lambda f: f.write(league_html(md)))
-    (out / "figures").mkdir(exist_ok=True)
-    written = {n: out / n for n in names}
-    for k, (fn, args) in figs.items():
-        png, _ = save_both(fn(*args), out / "figures" / k)
-        written[k] = png
-    return written
+    return write_league(df, out, vehicle="full")
