@@ -88,11 +88,17 @@ def test_noise_level_is_the_sensors():
 def test_quantiser_is_mid_tread_and_saturates(v, bits, half):
     q = 2 * half / 2 ** bits
     y = quantise(v, q, half)
-    assert abs(y) <= half + q / 2
+    assert -half - 1e-12 <= y <= half - q + 1e-9 * half
     assert y / q == pytest.approx(round(y / q), abs=1e-9)
-    if abs(v) <= half:
+    if -half <= v <= half - q:
         assert abs(y - v) <= q / 2 * (1 + 1e-9)
     assert quantise(v, 0.0, half) == v
+
+
+@pytest.mark.parametrize("bits", [4, 6, 8])
+def test_a_converter_has_two_to_the_bits_codes(bits):
+    codes = {quantise(v, 2.0 / 2 ** bits, 1.0) for v in np.linspace(-1.5, 1.5, 20001)}
+    assert len(codes) == 2 ** bits
 
 
 @settings(max_examples=10, deadline=None)
@@ -203,3 +209,62 @@ def test_cli_run_on_an_ecu():
     assert "limit cycle" in r.output and "zoh 0.001 s" in r.output
     bad = CliRunner().invoke(app, ["run", "--case", "1", "--hardware", "ecu-3kHz"])
     assert bad.exit_code == 2 and "ecu-3kHz" in bad.output
+
+
+def test_a_small_sustained_oscillation_of_a_rated_valve_is_a_limit_cycle():
+    """The first study's pick keeps a 51 Hz, ~0.7 mA oscillation after Case 1 in the 1 kHz
+    ECU: under the unrated 1 mA floor, but 18 % of the 3.73 mA rating: flagged."""
+    from suspensionlab.discrete import limit_cycle_threshold_mA
+
+    assert limit_cycle_threshold_mA(3.73) == pytest.approx(0.1865)
+    assert limit_cycle_threshold_mA(None) == 1.0
+    first_pick = dict(c1=0.0357398, c2=10.1308, c3=0.0402802, c4=1.39956, b3_scale=9.4995e-4,
+                      kappa_st=0.140477, kappa_Rh=2.71455, delta0=13.6001, Gamma2=0.00571274,
+                      Gamma3=0.00164808, Gamma4=0.0925253)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = simulate_sampled("nac", case=1, params=first_pick, hardware="ecu-1kHz")
+    lc = r.limit_cycle
+    assert lc and 0.19 < lc.rms_late_mA < 1.0 and 45 < lc.frequency_hz < 56
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(rate_hz=1000.0, noise="realistic"), "ideal estimator"),
+    (dict(rate_hz=1000.0, adc_bits=12), "ideal estimator"),
+    (dict(rate_hz=1000.0, dac_bits=12), "dac_bits needs u_max_mA"),
+])
+def test_options_that_would_be_ignored_are_refused(kw, match):
+    with pytest.raises(ValueError, match=match):
+        simulate_sampled("lqr", case=1, t_end=0.01, **kw)
+    hw = Hardware.ecu(1000.0).model_copy(update={"estimator": "ideal"})  # not validated
+    with pytest.raises(ValueError, match="ideal estimator"):
+        simulate_sampled("lqr", case=1, t_end=0.01, hardware=hw)
+
+
+def test_default_grid_keeps_iso_weighting_at_every_rate():
+    from suspensionlab.scores import scores
+
+    for rate in (1550.0, 700.0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            r = simulate_sampled("lqr", case=1, t_end=1.2, rate_hz=rate, params="lqr-1kHz")
+        assert 1.0 / (r.t[1] - r.t[0]) >= 800.0
+        assert np.isfinite(scores(r)["aw_rms"])
+
+
+def test_cli_hardware_refuses_what_it_would_ignore():
+    from typer.testing import CliRunner
+
+    from suspensionlab.cli import app
+
+    for args in (["--hardware", "ecu-1kHz", "--method", "rk4", "--dt", "1e-5"],
+                 ["--seed", "3"]):
+        r = CliRunner().invoke(app, ["run", "--case", "1", *args])
+        assert r.exit_code == 2, (args, r.output)
+
+
+def test_discrete_nac_refuses_a_step_longer_than_a_second():
+    from suspensionlab.discrete import DiscreteNAC
+
+    with pytest.raises(ValueError, match="at most 1 s"):
+        DiscreteNAC().step(dict(xs=0, vs=0, xu=0, vu=0, PL=0, Av=0, xr=0, vr=0), dt=1e9)

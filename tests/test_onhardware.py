@@ -16,7 +16,8 @@ def _frame(changes: dict | None = None) -> pd.DataFrame:
     rows = []
     for road in (*[f"case{i}" for i in range(1, 5)], H.ISO_ROAD):
         rows.append(dict(entry=LABEL, system="nac", road=road, rate_hz=1000.0, status="ok",
-                         limit_cycle=False, lc_rms_mA=0.01, u_peak_sampled_mA=2.0,
+                         limit_cycle=False, lc_rms_mA=0.01, lc_threshold_mA=0.19,
+                         lc_assessed=True, u_peak_sampled_mA=2.0, u_cmd_peak_mA=2.0,
                          st_min=-0.05, st_max=0.05, aw_rms_vs_passive=0.7,
                          tire_load_rms_vs_passive=0.95))
     df = pd.DataFrame(rows)
@@ -37,7 +38,7 @@ def test_every_target_holds_on_a_frame_that_meets_them():
 
 @pytest.mark.parametrize("change, failing", [
     ({("case2", "limit_cycle"): True}, "H-no-lc"),
-    ({("case4", "u_peak_sampled_mA"): 3.8}, "H-current"),
+    ({("case4", "u_cmd_peak_mA"): 3.8}, "H-current"),
     ({("case3", "st_min"): -0.0601}, "H-C3-travel"),
     ({("case4", "st_max"): 0.08}, "H-C4-travel"),
     ({(H.ISO_ROAD, "aw_rms_vs_passive"): 0.81}, "H-iso-comfort"),

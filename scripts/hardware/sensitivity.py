@@ -27,8 +27,10 @@ def main() -> None:
         "no sensor noise": ecu.model_copy(update={"noise": None}),
         "no ADC/DAC": ecu.model_copy(update={"adc_bits": None, "dac_bits": None}),
         "no delay": ecu.model_copy(update={"delay_samples": 0}),
-        "true state (ideal estimator)": ecu.model_copy(update={"estimator": "ideal"}),
-        "no current limit": ecu.model_copy(update={"u_max_mA": None}),
+        "true state (ideal estimator)": ecu.model_copy(update={"estimator": "ideal",
+                                                                "noise": None,
+                                                                "adc_bits": None}),
+        "no current limit": ecu.model_copy(update={"u_max_mA": None, "dac_bits": None}),
         "ideal 1 kHz (none of them)": Hardware(rate_hz=1000.0),
     }
     print(f"{'':30s} " + " | ".join(f"{n:>26s}" for n in ("hardware-1kHz", "lqr-1kHz")))

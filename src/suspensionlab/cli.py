@@ -207,7 +207,8 @@ def params(params: str | None = typer.Option(None, "--params", help=PARAMS_HELP)
 def run(case: int | None = typer.Option(None, "--case",
                                         help="road Case 1-4 (this or --road is required)"),
         road: Path | None = typer.Option(None, "--road", help="CSV road: columns t (s), xr (m)"),
-        system: str = typer.Option("nac", "--system", help="passive, nac or annc"),
+        system: str = typer.Option("nac", "--system", help="passive or a controller: nac, "
+                                   "annc, lqr, skyhook, ... (suspensionlab.systems)"),
         t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
         params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
         out: Path | None = typer.Option(
@@ -224,7 +225,8 @@ def run(case: int | None = typer.Option(None, "--case",
         hardware: str | None = typer.Option(
             None, "--hardware", help="close the loop the way an ECU would (docs/hardware.md):"
             " ideal, ecu-500Hz, ecu-1kHz or ecu-2kHz"),
-        seed: int = typer.Option(0, "--seed", help="sensor-noise seed (with --hardware)"),
+        seed: int | None = typer.Option(None, "--seed",
+                                        help="sensor-noise seed (with --hardware; default 0)"),
         ) -> None:
     """Simulate one system on one road (--case or --road) and print its metrics."""
     from .road import case as road_case
@@ -242,6 +244,11 @@ def run(case: int | None = typer.Option(None, "--case",
         _fail(f"--case must be 1, 2, 3 or 4 (got {case})")
     if method not in ("dopri5", "rk4", "rosenbrock", "auto"):
         _fail(f"--method must be dopri5, rk4, rosenbrock or auto (got {method!r})")
+    if hardware is None and seed is not None:
+        _fail("--seed is the sensor-noise seed of --hardware; give --hardware too")
+    if hardware is not None and (method != "dopri5" or dt is not None):
+        _fail("--hardware closes a sampled loop (the plant by DP5(4) between samples): "
+              "--method and --dt do not apply")
     prm = _load(params)
     if out is not None:  # the output rule (suspensionlab.outdir), before the work
         from .outdir import OutputDirError, claim
@@ -260,7 +267,8 @@ def run(case: int | None = typer.Option(None, "--case",
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is printed
                 res = simulate_sampled(system, road=rd, t_end=t_end, params=prm,
-                                       dt_out=dt_out, rtol=rtol, hardware=hardware, seed=seed)
+                                       dt_out=dt_out, rtol=rtol, hardware=hardware,
+                                       seed=0 if seed is None else seed)
             if res.diagnostics.get("limit_cycle") is not None:
                 _say(f"{hardware}: {res.limit_cycle.describe()}", err=True)
         else:

@@ -324,6 +324,8 @@ class DiscreteNAC:
         that order.
         """
         dt = check_real("dt", dt, "s")
+        if dt > 1.0:
+            raise ValueError(f"dt must be at most 1 s, one sample of a controller (got {dt:g})")
         if isinstance(measurements, Mapping):
             missing = [m for m in MEASUREMENTS if m not in measurements]
             if missing:
@@ -340,6 +342,20 @@ class DiscreteNAC:
 
 
 _UNSET = object()
+#: With a rated valve, a current that keeps oscillating after the road by more than this
+#: share of the rating (r.m.s.) is a limit cycle; the 1 mA floor of
+#: :data:`suspensionlab.metrics.LIMIT_CYCLE_THRESHOLD_MA` is 27 % of a 3.73 mA rating.
+LIMIT_CYCLE_SHARE_OF_RATING = 0.05
+
+
+def limit_cycle_threshold_mA(u_max_mA: float | None) -> float:
+    """The r.m.s. current (mA) above which a sampled run's current limit-cycles: 5 % of the
+    rating, at most the unrated 1 mA."""
+    from .metrics import LIMIT_CYCLE_THRESHOLD_MA
+
+    if u_max_mA is None:
+        return LIMIT_CYCLE_THRESHOLD_MA
+    return min(LIMIT_CYCLE_THRESHOLD_MA, LIMIT_CYCLE_SHARE_OF_RATING * float(u_max_mA))
 
 
 def _hardware(hardware, prm: Params, **keywords) -> Hardware:
@@ -357,9 +373,8 @@ def _hardware(hardware, prm: Params, **keywords) -> Hardware:
         raise TypeError(f"hardware must be a Hardware, a profile name or a dict of its fields "
                         f"(got {type(hardware).__name__})")
     changes = {k: v for k, v in keywords.items() if v is not _UNSET}
-    if changes:
-        hw = Hardware(**{**hw.model_dump(), **{k: v for k, v in changes.items()}})
-    return hw
+    # validated again: a model_copy(update=...) of a Hardware is not
+    return Hardware(**{**hw.model_dump(), **changes})
 
 
 def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | None = None,
@@ -401,8 +416,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         Relative tolerance of the plant's integration between samples.
     dt_out : float, optional
         Output grid spacing, s, a whole multiple or a whole fraction of the sample period
-        (default: the multiple nearest to 1 ms; below 1 kHz, the fraction just under 1 ms,
-        so that ISO 2631 weighting, which needs 800 Hz, works on every rate). Between
+        (default: the largest multiple up to 1 ms; below 1 kHz, the fraction just under
+        1 ms, so that ISO 2631 weighting, which needs 800 Hz, works on every rate). Between
         samples the plant moves and the controller's view is held.
     rate_hz, delay_samples, u_max_mA, noise, adc_bits, dac_bits, estimator
         The hardware options (:class:`suspensionlab.hardware.Hardware`, whose defaults are
@@ -479,8 +494,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     t_end, _, rtol, _, _ = _check_numbers(t_end, min(1e-3, t_end) if dt_out is None
                                           else dt_out, rtol, 1.0)
     sub = 1
-    if dt_out is None:  # the multiple of the period nearest 1 ms, or 1 ms / an integer below
-        every = max(1, int(round(1e-3 / period)))
+    if dt_out is None:  # the largest multiple of the period up to 1 ms, or 1 ms / an integer
+        every = max(1, int(1e-3 / period * (1 + 1e-9)))
         if period > 1e-3 * (1 + 1e-9):
             sub = int(math.ceil(period / 1e-3 - 1e-9))
     else:
@@ -505,7 +520,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     if not sysm.is_controller:  # nothing to sample: the passive suspension itself
         res = simulate("passive", road=rd, t_end=n * period, params=plant_prm,
                        dt_out=every * period / sub, rtol=rtol)
-        res.diagnostics.update(hardware=hw_info, rate_hz=rate, u_peak_sampled_mA=0.0,
+        # no controller, nothing sampled: the hardware options do not apply
+        res.diagnostics.update(hardware=None, rate_hz=None, u_peak_sampled_mA=0.0,
                                u_cmd_peak_mA=0.0)
         return res
     law = sysm.controller.law
@@ -535,11 +551,12 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
                               float(tf), dict(zip(sysm.state_names[:N_PLANT],
                                                   map(float, xf))),
-                              hint="the paper-gain NAC needs about 80 kHz (docs/numerics.md);"
-                              " docs/hardware.md has gains for 1 kHz")
+                              hint="a loop designed in continuous time may need a faster rate "
+                              "or slower gains (docs/hardware.md)")
     t_out = np.arange(n_out * sub + 1) * (period * every / sub)
     lc = detect_limit_cycle(np.arange(n) * period, u_all,
-                            road_input_end(rd.breakpoints(np.inf)))
+                            road_input_end(rd.breakpoints(np.inf)),
+                            threshold_mA=limit_cycle_threshold_mA(limit))
     res = build_result(out_sys, rd, prm if plant_params is None else plant_prm, t_out, rec, Y,
                        SolverStats(f"zoh {period:g} s", "numba", int(steps), 0, 0),
                        diagnostics={"limit_cycle": lc, "rate_hz": rate, "hardware": hw_info,
@@ -550,9 +567,11 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     if plant_params is not None:
         res.diagnostics["design_params"] = design
     if lc.detected:
+        advice = ("with the paper's gains the NAC needs about 80 kHz (docs/numerics.md)"
+                  if sysm.name in ("nac", "annc") and design.b3_scale == 1.0 else
+                  "a faster rate or slower gains may cure it (docs/hardware.md)")
         warnings.warn(f"simulate_sampled: {sysm.name} sampled at {rate:g} Hz limit-cycles: "
-                      f"{lc.numbers()}; with the paper's gains the NAC needs about 80 kHz "
-                      "(docs/numerics.md)", RuntimeWarning, stacklevel=2)
+                      f"{lc.numbers()}; {advice}", RuntimeWarning, stacklevel=2)
     return res
 
 

@@ -550,11 +550,15 @@ def _hardware_section(d: Doc, hw: dict[str, Any]) -> None:
         rows.append([r["entry"], f"{r['rate_hz']:g}", r["road"], r["status"],
                      f"{r['aw_rms_vs_passive']:.3f}", f"{r['tire_load_rms_vs_passive']:.3f}",
                      f"{r['travel_use']:.2f}", f"{r['liftoff_time_s']:.3f}",
-                     f"{r['u_peak_sampled_mA']:.3g}",
-                     "n/a" if r["status"] != "ok" else ("yes" if bool(r["limit_cycle"]) else "no")])
+                     f"{r['u_cmd_peak_mA']:.3g}",
+                     "n/a" if r["status"] != "ok" or not r["lc_assessed"] else
+                     ("yes" if bool(r["limit_cycle"]) else "no")])
     d.table(["controller", "rate (Hz)", "road", "status", "Wk r.m.s. / passive",
-             "tire load / passive", "travel use", "time in the air (s)", "peak u (mA)",
-             "limit cycle"], rows)
+             "tire load / passive", "travel use", "time in the air (s)",
+             "peak commanded u (mA)", "limit cycle"], rows)
+    d.p("n/a: the limit-cycle test needs a quiet road after the input, which an ISO road "
+        "does not have. The section uses the shipped presets and the default parameters "
+        "whatever `--params` says.")
     if hw["targets"]:
         d.p(f"The targets of the hardware preset ({hw['label']}, 1 kHz):")
         d.table(["id", "target", "measured", "verdict"],

@@ -65,8 +65,8 @@ def _observe_kernel(t, x, p, road, sos, zi, noise, q, ranges, u_app, W, m, row):
     m[1] = dx[1]
     m[2] = dx[3]
     m[3] = x[4]
-    for i in range(4):
-        m[i] = quantise(m[i] + noise[i], q[i], ranges[i])
+    for i in range(4):  # a sensor saturates at its range, with or without an ADC
+        m[i] = quantise(min(max(m[i] + noise[i], -ranges[i]), ranges[i]), q[i], ranges[i])
     v = dx[1]
     for j in range(sos.shape[0]):
         b0, b1, b2, a1, a2 = sos[j, 0], sos[j, 1], sos[j, 2], sos[j, 4], sos[j, 5]

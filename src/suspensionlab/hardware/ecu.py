@@ -49,10 +49,11 @@ def pack_hardware(hw: Hardware, sigmas: tuple[float, float, float, float]) -> np
 
 @jit
 def quantise(v, q, half_range):
-    """A mid-tread converter of step q over +-half_range (q = 0: the value itself)."""
+    """A mid-tread converter of step q over +-half_range (q = 0: the value itself): 2^bits
+    codes from -half_range to half_range - q, as a two's-complement converter has."""
     if q <= 0.0:
         return v
-    v = min(max(v, -half_range), half_range)
+    v = min(max(v, -half_range), half_range - q)
     return q * math.floor(v / q + 0.5)
 
 

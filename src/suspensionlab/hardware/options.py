@@ -30,7 +30,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    field_validator,
+    model_validator,
+)
 
 Num = StrictFloat | StrictInt
 G0 = 9.80665  # m/s^2 per g (standard gravity, for the accelerometer densities in g)
@@ -120,6 +128,16 @@ class Hardware(BaseModel):
             raise ValueError("noise must be 'realistic', 'none', a SensorNoise or a table "
                              f"of its fields (got {v!r})")
         return v
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        # options that would otherwise be silently ignored are refused
+        if self.estimator == "ideal" and (self.noise is not None or self.adc_bits is not None):
+            raise ValueError("noise and adc_bits act on the sensors, which the ideal "
+                             "estimator does not read: give estimator='kalman', or drop them")
+        if self.dac_bits is not None and self.u_max_mA is None:
+            raise ValueError("dac_bits needs u_max_mA: the current DAC spans +-u_max_mA")
+        return self
 
     @classmethod
     def ecu(cls, rate_hz: float = 1000.0, params=None, **changes) -> Hardware:

@@ -6,8 +6,11 @@ The targets (issue "A NAC that real hardware can run"), each checked at the pres
 loop (:meth:`suspensionlab.hardware.Hardware.ecu` at 1 kHz: one sample of delay, the rated
 current, realistic noise, 12-bit converters, the Kalman estimator):
 
-- ``H-no-lc``: no limit cycle (:func:`suspensionlab.metrics.detect_limit_cycle`) on Cases 1-4;
-- ``H-current``: peak valve current, over every sample, within the rating on Cases 1-4;
+- ``H-no-lc``: no limit cycle (:func:`suspensionlab.metrics.detect_limit_cycle` with the
+  threshold :func:`suspensionlab.discrete.limit_cycle_threshold_mA`, 5 % of the rating) on
+  Cases 1-4;
+- ``H-current``: peak commanded valve current, over every sample, within the rating on
+  Cases 1-4 (the applied current is clipped at the rating by the driver, so it cannot fail);
 - ``H-C3-travel``, ``H-C4-travel``: the paper's travel claims, min ST > ST_C on Case 3 and
   max ST < ST_E on Case 4;
 - ``H-iso-comfort``: on ISO 8608 class C at 20 m/s, Wk r.m.s. at least 20 % below the
@@ -82,14 +85,19 @@ def run_one(entry: Entry, road: str, hardware: Hardware, seed: int = 0) -> dict[
                                    params=entry.params, hardware=hardware, seed=seed)
     except SimulationError as exc:
         row.update(status="diverged", detail=str(exc)[:200], limit_cycle=math.nan,
-                   u_peak_sampled_mA=math.nan, st_min=math.nan, st_max=math.nan,
-                   **empty_scores())
+                   lc_assessed=False, lc_rms_mA=math.nan, lc_threshold_mA=math.nan,
+                   u_peak_sampled_mA=math.nan, u_cmd_peak_mA=math.nan, st_min=math.nan,
+                   st_max=math.nan, **empty_scores())
         return row
     lc = res.limit_cycle if entry.system != "passive" else None
     row.update(scores(res))
-    row.update(limit_cycle=bool(lc) if lc is not None else False,
-               lc_rms_mA=lc.rms_late_mA if lc is not None else 0.0,
+    # the limit-cycle test needs a quiet road after the input: on an ISO road it is not made
+    assessed = lc is not None and lc.assessed
+    row.update(limit_cycle=bool(lc) if assessed else (False if lc is None else math.nan),
+               lc_assessed=assessed, lc_rms_mA=lc.rms_late_mA if assessed else math.nan,
+               lc_threshold_mA=lc.threshold_mA if lc is not None else math.nan,
                u_peak_sampled_mA=res.diagnostics["u_peak_sampled_mA"],
+               u_cmd_peak_mA=res.diagnostics["u_cmd_peak_mA"],
                st_min=float(res["ST"].min()), st_max=float(res["ST"].max()))
     return row
 
@@ -137,13 +145,17 @@ def targets(df: pd.DataFrame, label: str = "NAC hardware-1kHz",
         out.append({"id": cid, "claim": claim, "measured": measured, "holds": bool(holds)})
 
     lcs = [c for c in cases if bool(d.loc[c, "limit_cycle"])]
+    rms = ", ".join(f"{d.loc[c, 'lc_rms_mA']:.2g}" for c in cases)
+    thr = d.loc["case1", "lc_threshold_mA"] if "lc_threshold_mA" in d else math.nan
     add("H-no-lc", "no limit cycle on Cases 1-4",
-        "diverged" if not ok else (f"limit cycle on {', '.join(lcs)}" if lcs else
-                                   "none (valve current r.m.s. after the road: " + ", ".join(
-                                       f"{d.loc[c, 'lc_rms_mA']:.2g}" for c in cases)
-                                   + " mA)"), ok and not lcs)
-    peaks = [d.loc[c, "u_peak_sampled_mA"] for c in cases]
-    add("H-current", f"peak current within the rating ({lim:.3g} mA) on Cases 1-4",
+        "diverged" if not ok else (
+            f"limit cycle on {', '.join(lcs)} (current r.m.s. after the road {rms} mA; "
+            f"threshold {thr:.3g} mA)" if lcs else
+            f"none (current r.m.s. after the road {rms} mA; threshold {thr:.3g} mA)"),
+        ok and not lcs)
+    # what the controller asks for: the driver clips the applied current at the rating
+    peaks = [d.loc[c, "u_cmd_peak_mA"] for c in cases]
+    add("H-current", f"peak commanded current within the rating ({lim:.3g} mA) on Cases 1-4",
         ", ".join(f"{v:.3g}" for v in peaks) + " mA",
         ok and all(v <= lim * (1 + 1e-9) for v in peaks))
     add("H-C3-travel", "Case 3: min ST > ST_C = -0.06 m (the paper's travel claim)",
@@ -158,5 +170,6 @@ def targets(df: pd.DataFrame, label: str = "NAC hardware-1kHz",
     return out
 
 
-COLUMNS = ("entry", "road", "rate_hz", "status", *SCORE_KEYS, "limit_cycle",
-           "u_peak_sampled_mA", "aw_rms_vs_passive", "tire_load_rms_vs_passive")
+COLUMNS = ("entry", "road", "rate_hz", "status", *SCORE_KEYS, "limit_cycle", "lc_assessed",
+           "u_peak_sampled_mA", "u_cmd_peak_mA", "aw_rms_vs_passive",
+           "tire_load_rms_vs_passive")
