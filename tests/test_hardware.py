@@ -248,7 +248,7 @@ def test_default_grid_keeps_iso_weighting_at_every_rate():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             r = simulate_sampled("lqr", case=1, t_end=1.2, rate_hz=rate, params="lqr-1kHz")
-        assert 1.0 / (r.t[1] - r.t[0]) >= 800.0
+        assert np.max(np.diff(r.t)) <= 1.0 / 800.0 * (1 + 1e-9)  # output grid of 800 Hz or more
         assert np.isfinite(scores(r)["aw_rms"])
 
 
