@@ -73,8 +73,27 @@ class SolverStats:
     rhs_evaluations: int
 
 
+class SignalAccess:
+    """Column access to a result's ``signals``: ``res.t``, ``res["xs"]`` and ``res.xs``."""
+
+    signals: dict[str, np.ndarray]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.signals["t"]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        sig = self.__dict__.get("signals")
+        if sig is not None and name in sig:
+            return sig[name]
+        raise AttributeError(name)
+
+
 @dataclass(frozen=True, eq=False)
-class Result:
+class Result(SignalAccess):
     """The time series of one run on a uniform output grid, with its inputs and metrics.
 
     Built by :func:`suspensionlab.simulate` (and ``simulate_sampled``); not meant to be
@@ -137,19 +156,6 @@ class Result:
         return (f"Result(system={self.system!r}, road={name!r}, samples={self.t.size}, "
                 f"t_end={float(self.t[-1]):g} s, status={status!r}, "
                 f"solver='{self.stats.method}, {self.stats.accepted_steps} steps')")
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.signals["t"]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.signals[name]
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        sig = self.__dict__.get("signals")
-        if sig is not None and name in sig:
-            return sig[name]
-        raise AttributeError(name)
 
     @property
     def columns(self) -> tuple[str, ...]:

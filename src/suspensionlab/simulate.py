@@ -127,6 +127,26 @@ def output_grid(t_end: float, dt_out: float) -> np.ndarray:
     return np.linspace(0.0, (n_out - 1) * dt_out, n_out)
 
 
+def check_solver(atol_scale: Any, max_steps: Any, backend: str, method: str,
+                 scipy_method: Any) -> tuple[float | None, int, str | None]:
+    """The solver arguments shared by the quarter and the full car, checked: (atol_scale,
+    max_steps, scipy_method)."""
+    if atol_scale is not None:
+        atol_scale = check_real("atol_scale", atol_scale)
+        if not 1e-20 <= atol_scale <= 1.0:  # a scale of each state's typical size
+            raise ValueError(f"atol_scale must be in [1e-20, 1] (got {atol_scale:g})")
+    max_steps = check_int("max_steps", max_steps, 1, _MAX_STEPS_LIMIT)
+    if backend == "scipy":
+        if method != "dopri5":
+            raise ValueError("method applies to the numba backend; the scipy backend uses "
+                             "scipy_method")
+        scipy_method = check_choice("scipy_method", "RK45" if scipy_method is None
+                                    else scipy_method, SCIPY_METHODS)
+    elif scipy_method is not None:
+        raise ValueError("scipy_method applies to backend='scipy' only")
+    return atol_scale, max_steps, scipy_method
+
+
 def _check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float,
                    dt: float | None = None) -> tuple[float, float, float, float, float | None]:
     """The time and tolerance arguments as floats, checked (types, ranges, dt_out <= t_end)."""
@@ -325,19 +345,8 @@ def simulate(system: str = "nac", case: int | None = None, road: Road | None = N
     method = check_choice("method", method, METHODS)
     backend = check_choice("backend", backend, BACKENDS)
     t_end, dt_out, rtol, max_step, dt = _check_numbers(t_end, dt_out, rtol, max_step, dt)
-    if atol_scale is not None:
-        atol_scale = check_real("atol_scale", atol_scale)
-        if not 1e-20 <= atol_scale <= 1.0:  # a scale of each state's typical size
-            raise ValueError(f"atol_scale must be in [1e-20, 1] (got {atol_scale:g})")
-    max_steps = check_int("max_steps", max_steps, 1, _MAX_STEPS_LIMIT)
-    if backend == "scipy":
-        if method != "dopri5":
-            raise ValueError("method applies to the numba backend; the scipy backend uses "
-                             "scipy_method")
-        scipy_method = check_choice("scipy_method", "RK45" if scipy_method is None
-                                    else scipy_method, SCIPY_METHODS)
-    elif scipy_method is not None:
-        raise ValueError("scipy_method applies to backend='scipy' only")
+    atol_scale, max_steps, scipy_method = check_solver(atol_scale, max_steps, backend, method,
+                                                       scipy_method)
     if method == "rk4" and dt is None:
         if sysm.is_controller:
             raise ValueError(f"method='rk4' on the {sysm.name} needs an explicit dt: the "

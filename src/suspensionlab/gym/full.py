@@ -43,6 +43,7 @@ from .. import comfort
 from .._jit import jit
 from ..engine import _P, OK, Compiled
 from ..hardware import Hardware
+from ..hardware.ecu import sos_step
 from ..hardware.options import ADC_RANGES
 from ..layout import U_EXT
 from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y
@@ -86,18 +87,6 @@ def _read(raw, noise, q, ranges, m):
         if q[i] > 0.0:
             v = q[i] * math.floor(v / q[i] + 0.5)
         m[i] = v
-
-
-@jit
-def _sos_step(sos, zi, v):
-    """One sample through second-order sections (direct form II transposed, state zi)."""
-    for j in range(sos.shape[0]):
-        b0, b1, b2, a1, a2 = sos[j, 0], sos[j, 1], sos[j, 2], sos[j, 4], sos[j, 5]
-        y = b0 * v + zi[j, 0]
-        zi[j, 0] = b1 * v - a1 * y + zi[j, 1]
-        zi[j, 1] = b2 * v - a2 * y
-        v = y
-    return v
 
 
 class FullCarEnv(gym.Env):
@@ -283,9 +272,9 @@ class FullCarEnv(gym.Env):
               self._ranges, self._m)
         xs, ys = self.seat
         a_seat = out[0] - xs * out[1] + ys * out[2]
-        aw = _sos_step(self._sos_k, self._zk, a_seat)
-        ar = _sos_step(self._sos_e, self._ze[0], out[2])
-        ap = _sos_step(self._sos_e, self._ze[1], out[1])
+        aw = sos_step(self._sos_k, self._zk, a_seat)
+        ar = sos_step(self._sos_e, self._ze[0], out[2])
+        ap = sos_step(self._sos_e, self._ze[1], out[1])
         av = math.sqrt(aw * aw + (K_FACTORS["rx"] * ar) ** 2 + (K_FACTORS["ry"] * ap) ** 2)
         fcon = out[3 + 5:3 + 4 * N_CO:N_CO].copy()
         if self.record:

@@ -37,7 +37,7 @@ from ..discrete import _OPEN_LOOP, open_loop_rhs
 from ..engine import _P, OK
 from ..events import parse_road_spec
 from ..hardware import Hardware
-from ..hardware.ecu import quantise
+from ..hardware.ecu import quantise, sos_step
 from ..hardware.options import ADC_RANGES
 from ..layout import U_EXT, pack
 from ..params import Params
@@ -67,13 +67,7 @@ def _observe_kernel(t, x, p, road, sos, zi, noise, q, ranges, u_app, W, m, row):
     m[3] = x[4]
     for i in range(4):  # a sensor saturates at its range, with or without an ADC
         m[i] = quantise(min(max(m[i] + noise[i], -ranges[i]), ranges[i]), q[i], ranges[i])
-    v = dx[1]
-    for j in range(sos.shape[0]):
-        b0, b1, b2, a1, a2 = sos[j, 0], sos[j, 1], sos[j, 2], sos[j, 4], sos[j, 5]
-        y = b0 * v + zi[j, 0]
-        zi[j, 0] = b1 * v - a1 * y + zi[j, 1]
-        zi[j, 1] = b2 * v - a2 * y
-        v = y
+    v = sos_step(sos, zi, dx[1])
     row[0] = t
     for i in range(N_PLANT):
         row[1 + i] = x[i]

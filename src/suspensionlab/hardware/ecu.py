@@ -127,3 +127,17 @@ def valve_model(av_hat, u, kf):
     """The valve state the ECU predicts for the next sample (eq. 10, exact for u held)."""
     a = kf[K_VALVE]
     return a * av_hat + (1.0 - a) * kf[K_KU] * u
+
+
+@jit
+def sos_step(sos, zi, v):
+    """One sample of v through second-order sections sos (scipy's (n, 6) layout), direct form
+    II transposed with state zi (n, 2), updated in place: the ISO 2631 weightings streamed
+    sample by sample (the gym rewards); no sections: v itself."""
+    for j in range(sos.shape[0]):
+        b0, b1, b2, a1, a2 = sos[j, 0], sos[j, 1], sos[j, 2], sos[j, 4], sos[j, 5]
+        y = b0 * v + zi[j, 0]
+        zi[j, 0] = b1 * v - a1 * y + zi[j, 1]
+        zi[j, 1] = b2 * v - a2 * y
+        v = y
+    return v

@@ -148,20 +148,28 @@ def _active_core(t, ts, x, p, road, dx, wk, out, outputs):
         dx[k + 3] = dxq[5]
         if outputs:
             o = 3 + i * stride
-            out[o] = xs
-            out[o + 1] = vs
-            out[o + 2] = xr
-            out[o + 3] = vr
-            out[o + 4] = f_dt
-            out[o + 5] = pc[W_STATIC] + contact_force(f_dt, pc)
-            out[o + 6] = -f_dt / pc[W_STATIC]
-            out[o + 7] = xs - xq[2]
+            corner_outputs(xs, vs, xq[2], xr, vr, f_dt, pc, out, o)
             out[o + 9] = saturate_current(u, pc)
             CORNER_SIGNALS(t, i, x, y, x[c0:c0 + NC], dx[c0:c0 + NC], p, pc, cw,
                            out[o + N_CO:o + N_CO + N_SIG])
     body_rates(x, p, fz, mth, mph, dx)
     if outputs:
         corner_accelerations(dx, p, out, stride)
+
+
+@jit
+def corner_outputs(xs, vs, xu, xr, vr, f_dt, pc, out, o):
+    """A corner's outputs out[o:o+8]: its body point xs, vs (m, m/s), the road xr, vr, F_Dt
+    (eq. 4, N), the contact force W + max(F_Dt, -W) (eq. 2, N), Rh = -F_Dt / W (eq. 11) and
+    ST = xs - xu (eq. 8, m), as :func:`suspensionlab.plant.tire_outputs` for the quarter car."""
+    out[o] = xs
+    out[o + 1] = vs
+    out[o + 2] = xr
+    out[o + 3] = vr
+    out[o + 4] = f_dt
+    out[o + 5] = pc[W_STATIC] + contact_force(f_dt, pc)
+    out[o + 6] = -f_dt / pc[W_STATIC]
+    out[o + 7] = xs - xu
 
 
 def _passive_core(t, ts, x, p, road, dx, wk, out, outputs):
@@ -184,14 +192,7 @@ def _passive_core(t, ts, x, p, road, dx, wk, out, outputs):
         dx[k + 1] = (f_su + contact_force(f_dt, pc)) / pc[MU]
         if outputs:
             o = 3 + i * N_PCO
-            out[o] = xs
-            out[o + 1] = vs
-            out[o + 2] = xr
-            out[o + 3] = vr
-            out[o + 4] = f_dt
-            out[o + 5] = pc[W_STATIC] + contact_force(f_dt, pc)
-            out[o + 6] = -f_dt / pc[W_STATIC]
-            out[o + 7] = xs - x[k]
+            corner_outputs(xs, vs, x[k], xr, vr, f_dt, pc, out, o)
     body_rates(x, p, fz, mth, mph, dx)
     if outputs:
         corner_accelerations(dx, p, out, N_PCO)

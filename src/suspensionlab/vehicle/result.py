@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics as _metrics
-from ..results import SolverStats, atomic_write, json_safe
+from ..results import SignalAccess, SolverStats, atomic_write, json_safe
 from .params import CORNERS, FullCarParams
 from .road4 import Road4
 
@@ -31,7 +31,7 @@ CORNER_COLUMNS = ("xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr", "F_Dt", "F_con
 
 
 @dataclass(frozen=True, eq=False)
-class FullCarResult:
+class FullCarResult(SignalAccess):
     """The time series of one full-car run on a uniform output grid, with inputs and metrics.
 
     Attributes
@@ -61,19 +61,6 @@ class FullCarResult:
         return (f"FullCarResult(system={self.system!r}, road={self.road.name[:40]!r}, "
                 f"samples={self.t.size}, t_end={float(self.t[-1]):g} s, "
                 f"solver='{self.stats.method}, {self.stats.accepted_steps} steps')")
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.signals["t"]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.signals[name]
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        sig = self.__dict__.get("signals")
-        if sig is not None and name in sig:
-            return sig[name]
-        raise AttributeError(name)
 
     @property
     def columns(self) -> tuple[str, ...]:

@@ -251,13 +251,11 @@ def simulate_full(system: str = "passive", case: int | None = None,
     from ..simulate import (
         _STATUS,
         BACKENDS,
-        SCIPY_METHODS,
         _check_numbers,
         _check_work,
         check_choice,
-        check_int,
         check_output_size,
-        check_real,
+        check_solver,
         output_grid,
     )
 
@@ -265,19 +263,8 @@ def simulate_full(system: str = "passive", case: int | None = None,
     method = check_choice("method", method, FULL_CAR_METHODS)
     backend = check_choice("backend", backend, BACKENDS)
     t_end, dt_out, rtol, max_step, dt = _check_numbers(t_end, dt_out, rtol, max_step, dt)
-    if atol_scale is not None:
-        atol_scale = check_real("atol_scale", atol_scale)
-        if not 1e-20 <= atol_scale <= 1.0:
-            raise ValueError(f"atol_scale must be in [1e-20, 1] (got {atol_scale:g})")
-    max_steps = check_int("max_steps", max_steps, 1, 2**62)
-    if backend == "scipy":
-        if method != "dopri5":
-            raise ValueError("method applies to the numba backend; the scipy backend uses "
-                             "scipy_method")
-        scipy_method = check_choice("scipy_method", "RK45" if scipy_method is None
-                                    else scipy_method, SCIPY_METHODS)
-    elif scipy_method is not None:
-        raise ValueError("scipy_method applies to backend='scipy' only")
+    atol_scale, max_steps, scipy_method = check_solver(atol_scale, max_steps, backend, method,
+                                                       scipy_method)
     if method == "rk4" and dt is None:
         raise ValueError("method='rk4' on the full car needs an explicit dt (the passive "
                          "quarter car's 1e-4 s, 2e-5 s with a controller), or use dopri5")
