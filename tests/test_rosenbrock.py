@@ -35,7 +35,9 @@ def _problems(t, ts, x, p, road, dx, wk):
     1. Prothero-Robinson x' = lambda (x - sin t) + cos t, lambda = p[0]: x = sin t;
     2. x' = 1 from t = 0.3 on, chosen at the step's midpoint ts as the road is: (t - 0.3)+;
     3. x' jumps from 0 to 1 at t = 0.3 inside a step (no breakpoint there);
-    4. x' = x^2, x(0) = 1: x = 1 / (1 - t) leaves every bound before t = 1.
+    4. x' = x^2, x(0) = 1: x = 1 / (1 - t) leaves every bound before t = 1;
+    5. Van der Pol in Hairer and Wanner's scaling (Solving ODEs II, IV.10, VDPOL), eps = p[0]:
+       x0' = x1, x1' = ((1 - x0^2) x1 - x0) / eps.
     """
     k = p[1]
     if k == 0.0:
@@ -47,13 +49,16 @@ def _problems(t, ts, x, p, road, dx, wk):
         dx[0] = 1.0 if ts >= 0.3 else 0.0
     elif k == 3.0:
         dx[0] = 1.0 if t >= 0.3 else 0.0
+    elif k == 5.0:
+        dx[0] = x[1]
+        dx[1] = ((1.0 - x[0] * x[0]) * x[1] - x[0]) / p[0]
     else:
         dx[0] = x[0] * x[0]
 
 
 ROS = _bind(rosenbrock._ros34pw2, _problems)
 DP5 = _bind(_dopri5, _problems)
-SMOOTH, PR, SWITCH, JUMP, BLOWUP = (np.array([0.0, float(k)]) for k in range(5))
+SMOOTH, PR, SWITCH, JUMP, BLOWUP, VDPOL = (np.array([0.0, float(k)]) for k in range(6))
 
 
 def _ros(p, x0, t_out, bps=NOBP, rtol=1e-1, atol=None, xlim=None, h_max=1.0,
@@ -99,6 +104,38 @@ def test_stiff_problem_with_known_solution():
                                 np.full(1, 1e300), 1.0, 1e-12, 10**8, _P, 1)
     assert sd == OK and np.max(np.abs(Xd[:, 0] - np.sin(t_out))) < 1e-5
     assert dstats[0] > 1000 * stats[0], (dstats[0], stats[0])
+
+
+def test_van_der_pol_stiff():
+    """Van der Pol with eps = 1e-6 over [0, 2] (one relaxation cycle, with its fast jumps):
+    ROS34PW2 at rtol 1e-6 matches SciPy's Radau at rtol 1e-11 to 1e-4 on the whole grid and
+    ends within 1e-5 of it (measured 5.7e-6 and 1.2e-6) in 2 795 steps, under a hundredth of
+    the steps DP5(4) needs at its stability limit |h lambda| ~ 3.3, |lambda| up to ~1 / eps
+    (1.16 million)."""
+    from scipy.integrate import solve_ivp
+
+    eps = 1e-6
+    t_out = np.linspace(0.0, 2.0, 201)
+    x0 = np.array([2.0, -2.0 / 3.0])
+
+    def f(t, x):
+        return [x[1], ((1.0 - x[0] ** 2) * x[1] - x[0]) / eps]
+
+    def jac(t, x):
+        return [[0.0, 1.0], [(-2.0 * x[0] * x[1] - 1.0) / eps, (1.0 - x[0] ** 2) / eps]]
+
+    ref = solve_ivp(f, (0.0, 2.0), x0, method="Radau", t_eval=t_out, rtol=1e-11,
+                    atol=1e-11, jac=jac).y.T
+    p = np.array([eps, VDPOL[1]])
+    atol = np.full(2, 1e-6)
+    X, status, _, _, stats = _ros(p, x0, t_out, rtol=1e-6, atol=atol, h_max=1.0)
+    assert status == OK
+    assert np.max(np.abs(X[:, 0] - ref[:, 0])) < 1e-4
+    assert np.max(np.abs(X[-1] - ref[-1])) < 1e-5
+    Xd, sd, *_, dstats = DP5(x0, p, ROAD, t_out, NOBP, 1e-6, atol, np.full(2, 1e300), 1.0,
+                             1e-12, 10**8, _P, 1)
+    assert sd == OK and np.max(np.abs(Xd[:, 0] - ref[:, 0])) < 1e-3
+    assert dstats[0] > 100 * stats[0], (dstats[0], stats[0])
 
 
 def test_breakpoints_landed_exactly_and_dense_output():
