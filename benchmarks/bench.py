@@ -182,6 +182,40 @@ def stiff_integrator(n_batch: int = 400, repeats: int = 5) -> None:
               f"({rate['auto'] / rate['dopri5']:.2f}x)", flush=True)
 
 
+def stiff_accuracy(cases: tuple[int, ...] = (1, 2, 3, 4)) -> None:
+    """Issue 11's accuracy rule on NAC Cases 1-4 (3 s, rtol 1e-6): every metric's relative
+    error against DP5(4) at rtol 1e-10, for DP5(4), ROS34PW2 and auto. "mech." is the worst
+    of the mechanical metrics (all but the peaks of valve current and load pressure, which
+    amplify state errors by the controller's gains); "worse" counts the metrics where the
+    method's error exceeds both DP5's at rtol 1e-6 and 1e-9 (below that a metric is exact for
+    any reading)."""
+    import numpy as np
+
+    from suspensionlab import simulate
+
+    peaks = ("u_max_abs", "pl_max_abs")
+
+    def errors(m, ref):
+        return {k: abs(m[k] - v) / max(abs(v), 1e-12) for k, v in ref.items()
+                if isinstance(v, float) and np.isfinite(v)}
+
+    print(f"{'case':>4} {'method':>10} {'steps':>6} {'rhs':>7}  {'worst':>18}  {'mech.':>8} "
+          f"{'worse':>5}")
+    for case in cases:
+        ref = simulate("nac", case=case, rtol=1e-10, max_steps=10**8).metrics
+        base = None
+        for method in ("dopri5", "rosenbrock", "auto"):
+            res = simulate("nac", case=case, method=method)
+            e = errors(res.metrics, ref)
+            base = e if base is None else base
+            k = max(e, key=e.get)
+            mech = max(v for key, v in e.items() if key not in peaks)
+            worse = sum(e[key] > max(base[key], 1e-9) for key in e)
+            print(f"{case:>4} {method:>10} {res.stats.accepted_steps:>6} "
+                  f"{res.stats.rhs_evaluations:>7}  {e[k]:.1e} ({k:>9})  {mech:.1e} "
+                  f"{worse:>2}/{len(e)}", flush=True)
+
+
 def tune_throughput(trials: int = 16) -> None:
     """`suspensionlab tune` (suspensionlab.study.tune): trials per second on 2 workers of the
     tiny study (examples/tune_tiny.toml: 2 gains, 2 roads of 1 s at the 1 kHz ECU), with and
@@ -332,6 +366,7 @@ if __name__ == "__main__":
     reproduce_time(quick=True)
     robustness_throughput()
     stiff_integrator()
+    stiff_accuracy()
     tune_throughput()
     hardware_loop_time()
     gym_steps()

@@ -26,7 +26,7 @@ from .layout import B2, B3, C1, C2, C3, C4, DELTA0, FILTERED, KAPPA_RH, KAPPA_ST
 from .rbf import basis, output, weighted
 
 
-@jit
+@jit(inline="always")
 def control_law(X, w, beta_hat, p, h, g):
     """The backstepping chain at the scaled state X (9) with weights w (15: W2, W3, W4).
 

@@ -16,7 +16,7 @@ from ._jit import jit
 from .layout import M1, M2, M3, M4, N1, N2
 
 
-@jit
+@jit(inline="always")
 def psi_derivs(st, p):
     """psi(ST) of eq. 16 and its first three derivatives with respect to ST (m)."""
     if st.real < p[M2]:
@@ -31,7 +31,7 @@ def psi_derivs(st, p):
     return r2 * r2, 4.0 * r2 * r * s, 12.0 * r2 * s * s, 24.0 * r * s * s * s
 
 
-@jit
+@jit(inline="always")
 def phi(xl, p):
     """phi(XL) = ((XL + n2) / n1)^4 (eq. 17)."""
     r = (xl + p[N2]) / p[N1]

@@ -14,19 +14,19 @@ from ._jit import jit
 from .layout import CT, KAPPA_W, KT, W_STATIC, XUS
 
 
-@jit
+@jit(inline="always")
 def road_holding_ratio(f_dt, p):
     """Signed road-holding ratio Rh = -F_Dt / W (eq. 11); Rh >= 1 is liftoff."""
     return -f_dt / p[W_STATIC]
 
 
-@jit
+@jit(inline="always")
 def x9(rh, p):
     """Scaled road-holding ratio X9 = Rh / kappa_w (eq. 14)."""
     return rh / p[KAPPA_W]
 
 
-@jit
+@jit(inline="always")
 def landing_rate(xl, x9v, p):
     """dXL/dt of eq. 13 (stable sign of eq. 65; relaxes to 0 outside the band), m/s."""
     k = p[KT] / p[CT]

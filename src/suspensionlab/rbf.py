@@ -16,7 +16,7 @@ from ._jit import jit
 from .layout import N_INPUTS, N_NODES, RBF_B, RBF_C
 
 
-@jit
+@jit(inline="always")
 def basis(zeta, p, h, g):
     """Fill h[j] = h_j(zeta) (eq. 22) and g[3 j + k] = d log h_j / d zeta_k for k < 3."""
     for j in range(N_NODES):
@@ -30,7 +30,7 @@ def basis(zeta, p, h, g):
         h[j] = np.exp(-s)
 
 
-@jit
+@jit(inline="always")
 def weighted(w, off, h, g, p):
     """W^T h, its gradient (3) and Hessian (6: 11, 12, 13, 22, 23, 33) in X1..X3."""
     n = 0.0 * h[0]
@@ -64,7 +64,7 @@ def weighted(w, off, h, g, p):
     return n, g1, g2, g3, h11, h12, h13, h22, h23, h33
 
 
-@jit
+@jit(inline="always")
 def output(w, off, h):
     """W^T h (eq. 23) for the weights w[off:off+5]."""
     n = 0.0 * h[0]

@@ -31,7 +31,7 @@ SIGNAL_NAMES = ("X9", "vf", "rho_f", "z1", "z2", "z3", "z4", "alpha1", "alpha2",
 MEASURES = ("xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr")
 
 
-@jit
+@jit(inline="always")
 def scaled_state(y, xc, rh, p, X):
     """X1..X9 of eq. 18 from the measurements y, the controller state and Rh."""
     X[0] = y[0]
@@ -45,7 +45,7 @@ def scaled_state(y, xc, rh, p, X):
     X[8] = x9(rh, p)
 
 
-@jit
+@jit(inline="always")
 def clipped_beta(bh, p):
     """beta_hat inside its projection bounds [beta_min, beta_max] (eq. 50)."""
     return min(max(bh, p[BETA_MIN]), p[BETA_MAX])
@@ -58,7 +58,7 @@ def project(xc, p):
     xc[BETA_HAT] = clipped_beta(xc[BETA_HAT], p)
 
 
-@jit
+@jit(inline="always")
 def controller_rates(xc, X, cl, h, p, dxc):
     """Rates of the controller's states: filter (15), landing tire (13), weight laws with
     sigma-modification (35, 49) and the projected beta_hat law (50)."""
@@ -79,7 +79,7 @@ def controller_rates(xc, X, cl, h, p, dxc):
     dxc[BETA_HAT] = rate
 
 
-@jit
+@jit(inline="always")
 def evaluate(y, xc, p, wk):
     """The control-law tuple of :func:`~suspensionlab.backstepping.control_law` and the
     scaled state X at the measurements y; wk holds X, h(zeta) and the RBF gradients."""
