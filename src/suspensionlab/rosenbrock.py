@@ -309,7 +309,7 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
             stats[1] += 1
             h = hs * max(0.2, 0.9 * err ** (-1.0 / 3.0))
             # the W stays: a W-method keeps its order with an old one, and refreshing it on
-            # every rejection tripled the Jacobians for no accuracy (docs/numerics.md)
+            # every rejection tripled the Jacobians, no more accurate (docs/numerics.md)
             if h < h_min:
                 return out[:i_out], UNDERFLOW, t, x, stats
     while i_out < n_out:  # grid points that coincide with t_end
