@@ -187,8 +187,8 @@ def stiff_accuracy(cases: tuple[int, ...] = (1, 2, 3, 4)) -> None:
     error against DP5(4) at rtol 1e-10, for DP5(4), ROS34PW2 and auto. "mech." is the worst
     of the mechanical metrics (all but the peaks of valve current and load pressure, which
     amplify state errors by the controller's gains); "worse" counts the metrics where the
-    method's error exceeds both DP5's at rtol 1e-6 and 1e-9 (below that a metric is exact for
-    any reading)."""
+    method's relative error exceeds both DP5's at rtol 1e-6 and a floor of 1e-9 (below which
+    a metric is exact for any reading)."""
     import numpy as np
 
     from suspensionlab import simulate

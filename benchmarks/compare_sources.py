@@ -6,7 +6,7 @@ OLD_SRC and NEW_SRC are the ``src`` folders of two checkouts (``git worktree add
 <commit>``). Each figure is taken in its own process (``PYTHONPATH`` selects the version, each
 version has its own compile cache in a temporary folder), interleaved, so the ratios are
 measured on the same machine state: NAC Cases 1 and 2, 3 s, warm, best of 7, and
-``simulate_batch`` of 200 variants on every core.
+``simulate_batch`` of 200 variants on every core (one timing each, after a warm-up batch).
 """
 
 from __future__ import annotations
@@ -62,10 +62,15 @@ def main() -> None:
     if len(srcs) != 2 or not all(os.path.isdir(os.path.join(d, "suspensionlab")) for d in srcs):
         raise SystemExit(__doc__)
     old_src, new_src = (os.path.abspath(d) for d in srcs)
-    tmp = tempfile.mkdtemp(prefix="suspensionlab-compare-")
-    caches = [os.path.join(tmp, name) for name in ("old", "new")]
-    for d in caches:
-        os.makedirs(d, mode=0o700)
+    with tempfile.TemporaryDirectory(prefix="suspensionlab-compare-") as tmp:
+        caches = [os.path.join(tmp, name) for name in ("old", "new")]
+        for d in caches:
+            os.makedirs(d, mode=0o700)
+        compare(old_src, new_src, caches)
+
+
+def compare(old_src: str, new_src: str, caches: list[str]) -> None:
+    """Print the table: each row the old DP5(4), then the new version's three methods."""
     for what in ("single", "batch"):
         for case in (1, 2):
             old = run(old_src, caches[0], case, "dopri5", what)

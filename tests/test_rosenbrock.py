@@ -108,10 +108,10 @@ def test_stiff_problem_with_known_solution():
 
 def test_van_der_pol_stiff():
     """Van der Pol with eps = 1e-6 over [0, 2] (one relaxation cycle, with its fast jumps):
-    ROS34PW2 at rtol 1e-6 matches SciPy's Radau at rtol 1e-11 to 1e-4 on the whole grid and
-    ends within 1e-5 of it (measured 5.7e-6 and 1.2e-6) in 2 795 steps, under a hundredth of
-    the steps DP5(4) needs at its stability limit |h lambda| ~ 3.3, |lambda| up to ~1 / eps
-    (1.16 million)."""
+    ROS34PW2 as shipped (a W every JAC_EVERY steps and after a rejection) at rtol 1e-6 matches
+    SciPy's Radau at rtol 1e-11 to 1e-4 on the whole grid and ends within 1e-5 of it
+    (measured 8.6e-7 and 1.7e-6) in 3 106 steps, under a hundredth of the steps DP5(4) needs
+    at its stability limit |h lambda| ~ 3.3, |lambda| up to ~1 / eps (1.16 million)."""
     from scipy.integrate import solve_ivp
 
     eps = 1e-6
@@ -128,7 +128,8 @@ def test_van_der_pol_stiff():
                     atol=1e-11, jac=jac).y.T
     p = np.array([eps, VDPOL[1]])
     atol = np.full(2, 1e-6)
-    X, status, _, _, stats = _ros(p, x0, t_out, rtol=1e-6, atol=atol, h_max=1.0)
+    X, status, _, _, stats = _ros(p, x0, t_out, rtol=1e-6, atol=atol, h_max=1.0,
+                                  jac_every=rosenbrock.JAC_EVERY)
     assert status == OK
     assert np.max(np.abs(X[:, 0] - ref[:, 0])) < 1e-4
     assert np.max(np.abs(X[-1] - ref[-1])) < 1e-5

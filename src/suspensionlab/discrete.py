@@ -509,6 +509,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         elif abs(ratio - every) > 1e-6 * ratio:
             raise ValueError(f"dt_out ({dt_out:g} s) must be a whole multiple of the sample "
                              f"period ({period:g} s = 1 / rate_hz)")
+    # the compiled loop divides by both (NumPy's error model would not catch a zero)
+    assert every >= 1 and sub >= 1, (every, sub)
     n_out = max(1, int(round(t_end / (period * every))))
     n = n_out * every
     if n > MAX_SAMPLES:

@@ -8,9 +8,9 @@ embedded order-2 estimate, is L-stable and stiffly accurate, and is a *W-method*
 holds for any matrix W in place of the Jacobian. That is what makes it cheap here:
 
 - W is a forward-difference Jacobian restricted to a block of states (``jidx``; all states or
-  only the hydraulic ones), refreshed every ``jac_every`` accepted steps, at breakpoints and
-  after a non-finite trial step, but not after an ordinary rejection. An old or partial W
-  costs accuracy only through the error estimate (smaller steps), never the order.
+  only the hydraulic ones), refreshed every ``jac_every`` accepted steps and after a rejected
+  step. An old or partial W costs accuracy only through the error estimate (smaller steps),
+  never the order.
 - The time derivative term (gamma_i h f_t) is left out: for the autonomous form with t as a
   state this is a W whose t-column is zero, which a W-method allows.
 - The stages are in the transformed form of Hairer and Wanner (Solving ODEs II, section IV.7,
@@ -308,8 +308,8 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
         else:
             stats[1] += 1
             h = hs * max(0.2, 0.9 * err ** (-1.0 / 3.0))
-            # the W stays: a W-method keeps its order with an old one, and refreshing it on
-            # every rejection tripled the Jacobians, no more accurate (docs/numerics.md)
+            if since_j > 0:
+                need_j = True  # an old W may be why: refresh it first
             if h < h_min:
                 return out[:i_out], UNDERFLOW, t, x, stats
     while i_out < n_out:  # grid points that coincide with t_end
@@ -319,8 +319,8 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
 
 
 JAC_EVERY = 20
-"""Accepted steps between two Jacobians (a W-method tolerates an old one; a breakpoint or a
-non-finite trial step refreshes it first, an ordinary rejection does not)."""
+"""Accepted steps between two Jacobians (a W-method tolerates an old one; a rejected step or
+a breakpoint refreshes it first)."""
 
 ROS = None  # bound per system by `specialise`
 
@@ -643,7 +643,9 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
         else:
             stats[1] += 1
             if stiff:
-                h = hs * max(0.2, 0.9 * err ** (-1.0 / 3.0))  # the W stays (as above)
+                h = hs * max(0.2, 0.9 * err ** (-1.0 / 3.0))
+                if since_j > 0:
+                    need_j = True
             else:
                 h = hs * max(0.2, 0.9 * err ** -0.2)
             if h < h_min:
