@@ -56,7 +56,7 @@ def _problems(t, ts, x, p, road, dx, wk):
         dx[0] = x[0] * x[0]
 
 
-ROS = _bind(rosenbrock._ros34pw2, _problems)
+ROS = rosenbrock.bind(rosenbrock._ros34pw2, "problems", _problems, cache=False)
 DP5 = _bind(_dopri5, _problems)
 SMOOTH, PR, SWITCH, JUMP, BLOWUP, VDPOL = (np.array([0.0, float(k)]) for k in range(6))
 

@@ -204,16 +204,18 @@ CACHE_DIR = _cache_dir()
 
 def jit(func: Callable | None = None, **kwargs: Any):
     """``numba.njit(cache=True)`` with the package's own, source-hashed cache directory
-    (``numba.njit`` without a cache if that folder is not private, see ``CACHE_DIR``).
+    (``numba.njit`` without a cache if that folder is not private, see ``CACHE_DIR``, or with
+    ``cache=False``, for functions bound to code outside the package such as a test's).
 
     NumPy's error model: a float division by zero gives inf or NaN, which the integrators
     report as a non-finite state with its time, instead of Python's check on every division
     (10-20 % of a closed-loop right-hand side, measured; results are otherwise identical).
     """
     kwargs = {"error_model": "numpy", **kwargs}
+    cache = kwargs.pop("cache", True)
 
     def wrap(f: Callable):
-        if CACHE_DIR is None:
+        if CACHE_DIR is None or not cache:
             return numba.njit(cache=False, **kwargs)(f)
         old = _nb_config.CACHE_DIR
         _nb_config.CACHE_DIR = CACHE_DIR
@@ -225,7 +227,8 @@ def jit(func: Callable | None = None, **kwargs: Any):
     return wrap(func) if func is not None else wrap
 
 
-def specialise(template: Callable, name: str, parallel: bool = False, **bindings: Any):
+def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
+               **bindings: Any):
     """Compile a copy of ``template`` with some global names bound to other objects.
 
     This is how one integrator source serves every system: the integrator calls a global
@@ -237,7 +240,7 @@ def specialise(template: Callable, name: str, parallel: bool = False, **bindings
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__
-    return jit(f, parallel=True) if parallel else jit(f)
+    return jit(f, parallel=True, cache=cache) if parallel else jit(f, cache=cache)
 
 
 _PURE: dict[int, Callable] = {}

@@ -146,6 +146,99 @@ def _stage_solve(r, u, hg, jidx, M, piv, z):
         u[jidx[k]] = z[k]
 
 
+def _fd_jacobian(t, ts, x, f0, p, road, wk, atol, rtol, jidx, y, fk, J):
+    """W = forward differences of RHS at (t, x) on the block jidx (its rows and columns), with
+    f0 = f(t, x); y and fk are scratch. Returns the right-hand sides it spent."""
+    n = x.shape[0]
+    m = jidx.shape[0]
+    for kc in range(m):
+        jc = jidx[kc]
+        d = 1.4901161193847656e-08 * max(abs(x[jc]), atol[jc] / rtol)
+        for i in range(n):
+            y[i] = x[i]
+        y[jc] = x[jc] + d
+        d = y[jc] - x[jc]  # the step actually representable
+        RHS(t, ts, y, p, road, fk, wk)
+        for kr in range(m):
+            J[kr, kc] = (fk[jidx[kr]] - f0[jidx[kr]]) / d
+    return m
+
+
+@jit
+def _factor(J, hg, M, piv, m):
+    """M = I / (h gamma) - W on the block and its LU (:func:`lu_factor`); False if singular."""
+    for kr in range(m):
+        for kc in range(m):
+            M[kr, kc] = -J[kr, kc]
+        M[kr, kr] += 1.0 / hg
+    return lu_factor(M, piv, m)
+
+
+def _ros_stages(t, hs, ts, x, f0, p, road, wk, hg, jidx, M, piv, z, y, r, f2, f3, f4, u1, u2,
+                u3, u4):
+    """The four stages u1..u4 of ROS34PW2 in the transformed form (HW IV.7.25) from
+    f0 = f(t, x) and the factorised M; f2..f4 receive the stage derivatives (one buffer may
+    serve all three) and y the fourth stage's argument y4 (x_new = y4 + u4)."""
+    n = x.shape[0]
+    _stage_solve(f0, u1, hg, jidx, M, piv, z)
+    for i in range(n):
+        y[i] = x[i] + _A21 * u1[i]
+    RHS(t + _AL2 * hs, ts, y, p, road, f2, wk)
+    for i in range(n):
+        r[i] = f2[i] + (_C21 * u1[i]) / hs
+    _stage_solve(r, u2, hg, jidx, M, piv, z)
+    for i in range(n):
+        y[i] = x[i] + _A31 * u1[i] + _A32 * u2[i]
+    RHS(t + _AL3 * hs, ts, y, p, road, f3, wk)
+    for i in range(n):
+        r[i] = f3[i] + (_C31 * u1[i] + _C32 * u2[i]) / hs
+    _stage_solve(r, u3, hg, jidx, M, piv, z)
+    for i in range(n):  # alpha_4 = 1
+        y[i] = x[i] + _A41 * u1[i] + _A42 * u2[i] + _A43 * u3[i]
+    RHS(t + hs, ts, y, p, road, f4, wk)
+    for i in range(n):
+        r[i] = f4[i] + (_C41 * u1[i] + _C42 * u2[i] + _C43 * u3[i]) / hs
+    _stage_solve(r, u4, hg, jidx, M, piv, z)
+
+
+@jit
+def _ros_error(x, y, u1, u2, u3, u4, xn, atol, rtol, xlim, tol):
+    """x_new = y4 + u4 (stiffly accurate) into xn; returns (the embedded estimate's norm at
+    tol times the tolerances, whether x_new is inside xlim and finite)."""
+    n = x.shape[0]
+    err = 0.0
+    finite = True
+    for i in range(n):
+        xn[i] = y[i] + u4[i]
+        if not abs(xn[i]) <= xlim[i]:  # also catches NaN
+            finite = False
+        sc = tol * (atol[i] + rtol * max(abs(x[i]), abs(xn[i])))
+        e = (_E1 * u1[i] + _E2 * u2[i] + _E3 * u3[i] + _E4 * u4[i]) / sc
+        err += e * e
+    return math.sqrt(err / n), finite
+
+
+@jit
+def _hermite_fill(out, i_out, t_out, t, hs, x, f0, xn, f1):
+    """The output grid points in (t, t + hs] from the cubic Hermite interpolant of (x, f0) at
+    t and (xn, f1) at t + hs; returns the next grid index."""
+    n = x.shape[0]
+    while i_out < t_out.shape[0] and t_out[i_out] <= t + hs:
+        th = (t_out[i_out] - t) / hs
+        h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+        h10 = th * (1.0 - th) * (1.0 - th) * hs
+        h01 = th * th * (3.0 - 2.0 * th)
+        h11 = th * th * (th - 1.0) * hs
+        for i in range(n):
+            out[i_out, i] = h00 * x[i] + h10 * f0[i] + h01 * xn[i] + h11 * f1[i]
+        i_out += 1
+    return i_out
+
+
+FD_JACOBIAN = None  # _fd_jacobian and _ros_stages bound to the system's RHS by `bind`
+ROS_STAGES = None
+
+
 def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, jidx,
               jac_every, n_work):
     """Adaptive ROS34PW2 from t_out[0] to t_out[-1]; returns (X_out, status, t, x, stats),
@@ -199,71 +292,26 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
             stats[2] += 1
             need_f0 = False
         if need_j:
-            # forward differences on the block's columns, rows of the block only
-            for kc in range(m):
-                jc = jidx[kc]
-                d = 1.4901161193847656e-08 * max(abs(x[jc]), atol[jc] / rtol)
-                for i in range(n):
-                    y[i] = x[i]
-                y[jc] = x[jc] + d
-                d = y[jc] - x[jc]  # the step actually representable
-                RHS(t, ts, y, p, road, fk, wk)
-                for kr in range(m):
-                    J[kr, kc] = (fk[jidx[kr]] - f0[jidx[kr]]) / d
-            stats[2] += m
+            stats[2] += FD_JACOBIAN(t, ts, x, f0, p, road, wk, atol, rtol, jidx, y, fk, J)
             stats[3] += 1
             need_j = False
             since_j = 0
             h_lu = -1.0
         hg = hs * _GAMMA
         if hs != h_lu:
-            for kr in range(m):
-                for kc in range(m):
-                    M[kr, kc] = -J[kr, kc]
-                M[kr, kr] += 1.0 / hg
             stats[4] += 1
             h_lu = hs
-            if not lu_factor(M, piv, m):
+            if not _factor(J, hg, M, piv, m):
                 stats[1] += 1
                 h = 0.5 * hs
                 h_lu = -1.0
                 if h < h_min:
                     return out[:i_out], UNDERFLOW, t, x, stats
                 continue
-        # stage 1
-        _stage_solve(f0, u1, hg, jidx, M, piv, z)
-        # stage 2
-        for i in range(n):
-            y[i] = x[i] + _A21 * u1[i]
-        RHS(t + _AL2 * hs, ts, y, p, road, fk, wk)
-        for i in range(n):
-            r[i] = fk[i] + (_C21 * u1[i]) / hs
-        _stage_solve(r, u2, hg, jidx, M, piv, z)
-        # stage 3
-        for i in range(n):
-            y[i] = x[i] + _A31 * u1[i] + _A32 * u2[i]
-        RHS(t + _AL3 * hs, ts, y, p, road, fk, wk)
-        for i in range(n):
-            r[i] = fk[i] + (_C31 * u1[i] + _C32 * u2[i]) / hs
-        _stage_solve(r, u3, hg, jidx, M, piv, z)
-        # stage 4 (alpha_4 = 1)
-        for i in range(n):
-            y[i] = x[i] + _A41 * u1[i] + _A42 * u2[i] + _A43 * u3[i]
-        RHS(t + hs, ts, y, p, road, fk, wk)
-        for i in range(n):
-            r[i] = fk[i] + (_C41 * u1[i] + _C42 * u2[i] + _C43 * u3[i]) / hs
-        _stage_solve(r, u4, hg, jidx, M, piv, z)
+        ROS_STAGES(t, hs, ts, x, f0, p, road, wk, hg, jidx, M, piv, z, y, r, fk, fk, fk, u1, u2,
+                   u3, u4)
         stats[2] += 3
-        err = 0.0
-        finite = True
-        for i in range(n):
-            xn[i] = y[i] + u4[i]  # stiffly accurate
-            if not abs(xn[i]) <= xlim[i]:  # also catches NaN
-                finite = False
-            sc = atol[i] + rtol * max(abs(x[i]), abs(xn[i]))
-            e = (_E1 * u1[i] + _E2 * u2[i] + _E3 * u3[i] + _E4 * u4[i]) / sc
-            err += e * e
-        err = math.sqrt(err / n)
+        err, finite = _ros_error(x, y, u1, u2, u3, u4, xn, atol, rtol, xlim, 1.0)
         if not finite or not math.isfinite(err):
             if hs > h_min:
                 h = 0.1 * hs
@@ -274,16 +322,7 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
         if err <= 1.0:
             RHS(t + hs, ts, xn, p, road, f1, wk)  # the next step's f0 (and the dense output)
             stats[2] += 1
-            while i_out < n_out and t_out[i_out] <= t + hs:
-                th = (t_out[i_out] - t) / hs
-                # cubic Hermite on (x, f0) at t and (xn, f1) at t + hs
-                h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
-                h10 = th * (1.0 - th) * (1.0 - th) * hs
-                h01 = th * th * (3.0 - 2.0 * th)
-                h11 = th * th * (th - 1.0) * hs
-                for i in range(n):
-                    out[i_out, i] = h00 * x[i] + h10 * f0[i] + h01 * xn[i] + h11 * f1[i]
-                i_out += 1
+            i_out = _hermite_fill(out, i_out, t_out, t, hs, x, f0, xn, f1)
             t = t_stop if land else t + hs
             for i in range(n):
                 x[i] = xn[i]
@@ -337,12 +376,23 @@ _ROS: dict[str, object] = {}
 _KERNEL: dict[str, object] = {}
 
 
+def bind(template, name: str, rhs, cache: bool = True):
+    """``template`` (:func:`_ros34pw2` or :func:`_hybrid`) compiled with RHS, and the step
+    helpers it calls, bound to the compiled right-hand side ``rhs``; ``cache=False`` for a
+    right-hand side outside the package (a test's)."""
+    steps = dict(
+        FD_JACOBIAN=specialise(_fd_jacobian, f"fd_jacobian_{name}", cache=cache, RHS=rhs),
+        ROS_STAGES=specialise(_ros_stages, f"ros_stages_{name}", cache=cache, RHS=rhs))
+    return specialise(template, f"{template.__name__.lstrip('_')}_{name}", cache=cache,
+                      RHS=rhs, **steps)
+
+
 def compiled(comp):
     """The ROS34PW2 integrator of one system (an engine ``Compiled``), compiled once:
     ``(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, jidx, jac_every,
     n_work)``."""
     if comp.name not in _ROS:
-        _ROS[comp.name] = specialise(_ros34pw2, f"ros34pw2_{comp.name}", RHS=comp.rhs)
+        _ROS[comp.name] = bind(_ros34pw2, comp.name, comp.rhs)
     return _ROS[comp.name]
 
 
@@ -481,65 +531,26 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
         else:
             # ---- ROS34PW2, as _ros34pw2 ----
             if need_j:
-                for kc in range(n):
-                    d = 1.4901161193847656e-08 * max(abs(x[kc]), atol[kc] / rtol)
-                    for i in range(n):
-                        y[i] = x[i]
-                    y[kc] = x[kc] + d
-                    d = y[kc] - x[kc]
-                    RHS(t, ts, y, p, road, k2, wk)
-                    for kr in range(n):
-                        J[kr, kc] = (k2[kr] - k1[kr]) / d
-                stats[2] += n
+                stats[2] += FD_JACOBIAN(t, ts, x, k1, p, road, wk, atol, rtol, jidx, y, k2, J)
                 stats[3] += 1
                 need_j = False
                 since_j = 0
                 h_lu = -1.0
             hg = hs * _GAMMA
             if hs != h_lu:
-                for kr in range(n):
-                    for kc in range(n):
-                        M[kr, kc] = -J[kr, kc]
-                    M[kr, kr] += 1.0 / hg
                 stats[4] += 1
                 h_lu = hs
-                if not lu_factor(M, piv, n):
+                if not _factor(J, hg, M, piv, n):
                     stats[1] += 1
                     h = 0.5 * hs
                     h_lu = -1.0
                     if h < h_min:
                         return out[:i_out], UNDERFLOW, t, x, stats
                     continue
-            _stage_solve(k1, u1, hg, jidx, M, piv, z)
-            for i in range(n):
-                y[i] = x[i] + _A21 * u1[i]
-            RHS(t + _AL2 * hs, ts, y, p, road, k2, wk)
-            for i in range(n):
-                r[i] = k2[i] + (_C21 * u1[i]) / hs
-            _stage_solve(r, u2, hg, jidx, M, piv, z)
-            for i in range(n):
-                y[i] = x[i] + _A31 * u1[i] + _A32 * u2[i]
-            RHS(t + _AL3 * hs, ts, y, p, road, k3, wk)
-            for i in range(n):
-                r[i] = k3[i] + (_C31 * u1[i] + _C32 * u2[i]) / hs
-            _stage_solve(r, u3, hg, jidx, M, piv, z)
-            for i in range(n):
-                y[i] = x[i] + _A41 * u1[i] + _A42 * u2[i] + _A43 * u3[i]
-            RHS(t + hs, ts, y, p, road, k4, wk)
-            for i in range(n):
-                r[i] = k4[i] + (_C41 * u1[i] + _C42 * u2[i] + _C43 * u3[i]) / hs
-            _stage_solve(r, u4, hg, jidx, M, piv, z)
+            ROS_STAGES(t, hs, ts, x, k1, p, road, wk, hg, jidx, M, piv, z, y, r, k2, k3, k4, u1,
+                       u2, u3, u4)
             stats[2] += 3
-            err = 0.0
-            finite = True
-            for i in range(n):
-                xn[i] = y[i] + u4[i]
-                if not abs(xn[i]) <= xlim[i]:
-                    finite = False
-                sc = ROS_TOL * (atol[i] + rtol * max(abs(x[i]), abs(xn[i])))
-                e = (_E1 * u1[i] + _E2 * u2[i] + _E3 * u3[i] + _E4 * u4[i]) / sc
-                err += e * e
-            err = math.sqrt(err / n)
+            err, finite = _ros_error(x, y, u1, u2, u3, u4, xn, atol, rtol, xlim, ROS_TOL)
         if not finite or not math.isfinite(err):
             if hs > h_min:
                 h = 0.1 * hs
@@ -551,15 +562,7 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             if stiff:
                 RHS(t + hs, ts, xn, p, road, k7, wk)  # f(xn): next k1, dense output, |lambda|
                 stats[2] += 1
-                while i_out < n_out and t_out[i_out] <= t + hs:
-                    th = (t_out[i_out] - t) / hs
-                    h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
-                    h10 = th * (1.0 - th) * (1.0 - th) * hs
-                    h01 = th * th * (3.0 - 2.0 * th)
-                    h11 = th * th * (th - 1.0) * hs
-                    for i in range(n):
-                        out[i_out, i] = h00 * x[i] + h10 * k1[i] + h01 * xn[i] + h11 * k7[i]
-                    i_out += 1
+                i_out = _hermite_fill(out, i_out, t_out, t, hs, x, k1, xn, k7)
                 # |lambda| along the stiff correction u4 = xn - y4: |f(xn) - f(y4)| / |u4|
                 num = 0.0
                 den = 0.0
@@ -663,5 +666,5 @@ def hybrid(comp):
     """The switching DP5(4) / ROS34PW2 kernel of one system (``method="auto"``; the dopri5
     signature)."""
     if comp.name not in _HYB:
-        _HYB[comp.name] = specialise(_hybrid, f"hybrid_{comp.name}", RHS=comp.rhs)
+        _HYB[comp.name] = bind(_hybrid, comp.name, comp.rhs)
     return _HYB[comp.name]
