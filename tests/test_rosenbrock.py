@@ -4,8 +4,6 @@ and method="auto". DP5(4) stays the reference."""
 
 from __future__ import annotations
 
-import types
-
 import numba
 import numpy as np
 import pytest
@@ -13,18 +11,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab import SimulationError, rosenbrock, simulate, simulate_batch
-from suspensionlab.engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5
+from suspensionlab.engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
 from suspensionlab.params import Params
 
 ROAD = (np.zeros((0, 4)), np.zeros((0, 5)), np.zeros(0), np.zeros((4, 0)))
 NOBP = np.zeros(0)
-
-
-def _bind(template, rhs):
-    """A template compiled (uncached: the right-hand sides live in this file) with RHS bound."""
-    g = dict(template.__globals__)
-    g["RHS"] = rhs
-    return numba.njit(types.FunctionType(template.__code__, g, template.__name__))
 
 
 @numba.njit
@@ -57,7 +48,7 @@ def _problems(t, ts, x, p, road, dx, wk):
 
 
 ROS = rosenbrock.bind(rosenbrock._ros34pw2, "problems", _problems, cache=False)
-DP5 = _bind(_dopri5, _problems)
+DP5 = bind_dopri5(_dopri5, "problems", _problems, cache=False)
 SMOOTH, PR, SWITCH, JUMP, BLOWUP, VDPOL = (np.array([0.0, float(k)]) for k in range(6))
 
 

@@ -228,7 +228,7 @@ def jit(func: Callable | None = None, **kwargs: Any):
 
 
 def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
-               **bindings: Any):
+               inline: bool = False, **bindings: Any):
     """Compile a copy of ``template`` with some global names bound to other objects.
 
     This is how one integrator source serves every system: the integrator calls a global
@@ -240,7 +240,12 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__
-    return jit(f, parallel=True, cache=cache) if parallel else jit(f, cache=cache)
+    opts: dict[str, Any] = {"cache": cache}
+    if parallel:
+        opts["parallel"] = True
+    if inline:  # a step of an integrator: inlined into it at Numba IR level, like its body
+        opts["inline"] = "always"
+    return jit(f, **opts)
 
 
 _PURE: dict[int, Callable] = {}

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ._jit import pure, specialise
+from ._jit import jit, pure, specialise
 
 OK, NONFINITE, UNDERFLOW, TOO_MANY = 0, 1, 2, 3
 
@@ -47,6 +47,74 @@ _P = np.array([
     [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
     [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
+
+
+def _dp5_stages(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn):
+    """Stages 2-7 of DP5(4) from k1 = f(t, x): k2..k7, the fifth-order solution xn and, in
+    y6, the sixth stage's argument (y6 may be y)."""
+    n = x.shape[0]
+    for i in range(n):
+        y[i] = x[i] + hs * _A21 * k1[i]
+    RHS(t + _C2 * hs, ts, y, p, road, k2, wk)
+    for i in range(n):
+        y[i] = x[i] + hs * (_A31 * k1[i] + _A32 * k2[i])
+    RHS(t + _C3 * hs, ts, y, p, road, k3, wk)
+    for i in range(n):
+        y[i] = x[i] + hs * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
+    RHS(t + _C4 * hs, ts, y, p, road, k4, wk)
+    for i in range(n):
+        y[i] = x[i] + hs * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
+    RHS(t + _C5 * hs, ts, y, p, road, k5, wk)
+    for i in range(n):
+        y6[i] = x[i] + hs * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i]
+                             + _A65 * k5[i])
+    RHS(t + hs, ts, y6, p, road, k6, wk)
+    for i in range(n):
+        xn[i] = x[i] + hs * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i]
+                             + _B6 * k6[i])
+    RHS(t + hs, ts, xn, p, road, k7, wk)
+
+
+@jit(inline="always")
+def _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim):
+    """(The embedded error's norm, whether xn is inside xlim and finite) of a DP5(4) step."""
+    n = x.shape[0]
+    err = 0.0
+    finite = True
+    for i in range(n):
+        if not abs(xn[i]) <= xlim[i]:  # also catches NaN
+            finite = False
+        sc = atol[i] + rtol * max(abs(x[i]), abs(xn[i]))
+        e = hs * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i]
+                  + _E7 * k7[i]) / sc
+        err += e * e
+    return math.sqrt(err / n), finite
+
+
+@jit(inline="always")
+def _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P):
+    """The output grid points in (t, t + hs] from DP5's 4th-order continuous extension
+    (coefficients P); returns the next grid index."""
+    n = x.shape[0]
+    while i_out < t_out.shape[0] and t_out[i_out] <= t + hs:
+        th = (t_out[i_out] - t) / hs
+        th2 = th * th
+        q0 = th
+        for i in range(n):
+            acc = 0.0
+            acc += k1[i] * (P[0, 0] * q0 + P[0, 1] * th2 + P[0, 2] * th2 * th
+                            + P[0, 3] * th2 * th2)
+            acc += k3[i] * (P[2, 1] * th2 + P[2, 2] * th2 * th + P[2, 3] * th2 * th2)
+            acc += k4[i] * (P[3, 1] * th2 + P[3, 2] * th2 * th + P[3, 3] * th2 * th2)
+            acc += k5[i] * (P[4, 1] * th2 + P[4, 2] * th2 * th + P[4, 3] * th2 * th2)
+            acc += k6[i] * (P[5, 1] * th2 + P[5, 2] * th2 * th + P[5, 3] * th2 * th2)
+            acc += k7[i] * (P[6, 1] * th2 + P[6, 2] * th2 * th + P[6, 3] * th2 * th2)
+            out[i_out, i] = x[i] + hs * acc
+        i_out += 1
+    return i_out
+
+
+DP5_STAGES = None  # _dp5_stages bound to the system's RHS (`bind_dopri5`)
 
 
 def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work):
@@ -89,37 +157,9 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             hs = t_stop - t
             land = True
         ts = t + 0.5 * hs
-        for i in range(n):
-            y[i] = x[i] + hs * _A21 * k1[i]
-        RHS(t + _C2 * hs, ts, y, p, road, k2, wk)
-        for i in range(n):
-            y[i] = x[i] + hs * (_A31 * k1[i] + _A32 * k2[i])
-        RHS(t + _C3 * hs, ts, y, p, road, k3, wk)
-        for i in range(n):
-            y[i] = x[i] + hs * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
-        RHS(t + _C4 * hs, ts, y, p, road, k4, wk)
-        for i in range(n):
-            y[i] = x[i] + hs * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
-        RHS(t + _C5 * hs, ts, y, p, road, k5, wk)
-        for i in range(n):
-            y[i] = x[i] + hs * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i]
-                                + _A65 * k5[i])
-        RHS(t + hs, ts, y, p, road, k6, wk)
-        for i in range(n):
-            xn[i] = x[i] + hs * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i]
-                                 + _B6 * k6[i])
-        RHS(t + hs, ts, xn, p, road, k7, wk)
+        DP5_STAGES(t, hs, ts, x, k1, p, road, wk, y, y, k2, k3, k4, k5, k6, k7, xn)
         stats[2] += 6
-        err = 0.0
-        finite = True
-        for i in range(n):
-            if not abs(xn[i]) <= xlim[i]:  # also catches NaN
-                finite = False
-            sc = atol[i] + rtol * max(abs(x[i]), abs(xn[i]))
-            e = hs * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i]
-                      + _E7 * k7[i]) / sc
-            err += e * e
-        err = math.sqrt(err / n)
+        err, finite = _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
         if not finite or not math.isfinite(err):
             if hs > h_min:
                 h = 0.1 * hs
@@ -127,22 +167,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 continue
             return out[:i_out], NONFINITE, t, xn, stats
         if err <= 1.0:
-            # dense output on the grid points inside (t, t + hs]
-            while i_out < n_out and t_out[i_out] <= t + hs:
-                th = (t_out[i_out] - t) / hs
-                th2 = th * th
-                q0 = th
-                for i in range(n):
-                    acc = 0.0
-                    acc += k1[i] * (P[0, 0] * q0 + P[0, 1] * th2 + P[0, 2] * th2 * th
-                                    + P[0, 3] * th2 * th2)
-                    acc += k3[i] * (P[2, 1] * th2 + P[2, 2] * th2 * th + P[2, 3] * th2 * th2)
-                    acc += k4[i] * (P[3, 1] * th2 + P[3, 2] * th2 * th + P[3, 3] * th2 * th2)
-                    acc += k5[i] * (P[4, 1] * th2 + P[4, 2] * th2 * th + P[4, 3] * th2 * th2)
-                    acc += k6[i] * (P[5, 1] * th2 + P[5, 2] * th2 * th + P[5, 3] * th2 * th2)
-                    acc += k7[i] * (P[6, 1] * th2 + P[6, 2] * th2 * th + P[6, 3] * th2 * th2)
-                    out[i_out, i] = x[i] + hs * acc
-                i_out += 1
+            i_out = _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
             t = t_stop if land else t + hs
             for i in range(n):
                 x[i] = xn[i]
@@ -239,6 +264,15 @@ def _outputs_on_grid(t_out, X, p, road, n_outputs):
     return Y
 
 
+def bind_dopri5(template, name: str, rhs, cache: bool = True, **bindings):
+    """``template`` (:func:`_dopri5`, or a kernel built on its step such as the switching
+    kernel of :mod:`suspensionlab.rosenbrock`) compiled with RHS and the DP5(4) stages bound
+    to ``rhs``; ``cache=False`` for a right-hand side outside the package (a test's)."""
+    stages = specialise(_dp5_stages, f"dp5_stages_{name}", cache=cache, inline=True, RHS=rhs)
+    return specialise(template, f"{template.__name__.lstrip('_')}_{name}", cache=cache,
+                      RHS=rhs, DP5_STAGES=stages, **bindings)
+
+
 class Compiled:
     """The compiled integrators and output evaluator of one system."""
 
@@ -246,7 +280,7 @@ class Compiled:
         self.name = name
         self.rhs = rhs
         self.outputs = outputs
-        self.dopri5 = specialise(_dopri5, f"dopri5_{name}", RHS=rhs)
+        self.dopri5 = bind_dopri5(_dopri5, name, rhs)
         self.rk4 = specialise(_rk4, f"rk4_{name}", RHS=rhs)
         self.outputs_on_grid = (None if outputs is None else
                                 specialise(_outputs_on_grid, f"outputs_{name}", OUTPUTS=outputs))

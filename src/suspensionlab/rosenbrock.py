@@ -37,7 +37,7 @@ import numpy as np
 
 from . import engine as _eng
 from ._jit import jit, specialise
-from .engine import NONFINITE, OK, TOO_MANY, UNDERFLOW
+from .engine import NONFINITE, OK, TOO_MANY, UNDERFLOW, _dp5_dense, _dp5_error
 
 RHS = None  # bound per system by `specialise`
 
@@ -164,7 +164,7 @@ def _fd_jacobian(t, ts, x, f0, p, road, wk, atol, rtol, jidx, y, fk, J):
     return m
 
 
-@jit
+@jit(inline="always")
 def _factor(J, hg, M, piv, m):
     """M = I / (h gamma) - W on the block and its LU (:func:`lu_factor`); False if singular."""
     for kr in range(m):
@@ -201,7 +201,7 @@ def _ros_stages(t, hs, ts, x, f0, p, road, wk, hg, jidx, M, piv, z, y, r, f2, f3
     _stage_solve(r, u4, hg, jidx, M, piv, z)
 
 
-@jit
+@jit(inline="always")
 def _ros_error(x, y, u1, u2, u3, u4, xn, atol, rtol, xlim, tol):
     """x_new = y4 + u4 (stiffly accurate) into xn; returns (the embedded estimate's norm at
     tol times the tolerances, whether x_new is inside xlim and finite)."""
@@ -218,7 +218,7 @@ def _ros_error(x, y, u1, u2, u3, u4, xn, atol, rtol, xlim, tol):
     return math.sqrt(err / n), finite
 
 
-@jit
+@jit(inline="always")
 def _hermite_fill(out, i_out, t_out, t, hs, x, f0, xn, f1):
     """The output grid points in (t, t + hs] from the cubic Hermite interpolant of (x, f0) at
     t and (xn, f1) at t + hs; returns the next grid index."""
@@ -382,9 +382,9 @@ def bind(template, name: str, rhs, cache: bool = True):
     right-hand side outside the package (a test's)."""
     steps = dict(
         FD_JACOBIAN=specialise(_fd_jacobian, f"fd_jacobian_{name}", cache=cache, RHS=rhs),
-        ROS_STAGES=specialise(_ros_stages, f"ros_stages_{name}", cache=cache, RHS=rhs))
-    return specialise(template, f"{template.__name__.lstrip('_')}_{name}", cache=cache,
-                      RHS=rhs, **steps)
+        ROS_STAGES=specialise(_ros_stages, f"ros_stages_{name}", cache=cache, inline=True,
+                              RHS=rhs))
+    return _eng.bind_dopri5(template, name, rhs, cache, **steps)
 
 
 def compiled(comp):
@@ -407,16 +407,7 @@ def kernel(comp):
 # ---------------------------------------------------------------------------------------
 # method="auto": DP5(4) with stiffness switching to ROS34PW2 and back
 # ---------------------------------------------------------------------------------------
-# DP5(4)'s tableau (engine.py), renamed apart from ROS34PW2's coefficients above
-_D21 = _eng._A21
-_D31, _D32 = _eng._A31, _eng._A32
-_D41, _D42, _D43 = _eng._A41, _eng._A42, _eng._A43
-_D51, _D52, _D53, _D54 = _eng._A51, _eng._A52, _eng._A53, _eng._A54
-_D61, _D62, _D63, _D64, _D65 = _eng._A61, _eng._A62, _eng._A63, _eng._A64, _eng._A65
-_DB1, _DB3, _DB4, _DB5, _DB6 = _eng._B1, _eng._B3, _eng._B4, _eng._B5, _eng._B6
-_DC2, _DC3, _DC4, _DC5 = _eng._C2, _eng._C3, _eng._C4, _eng._C5
-_DE1, _DE3, _DE4, _DE5, _DE6, _DE7 = (_eng._E1, _eng._E3, _eng._E4, _eng._E5, _eng._E6,
-                                      _eng._E7)
+DP5_STAGES = None  # the engine's DP5(4) stages bound to the system's RHS (`bind`)
 
 STIFF_HL = 3.25
 """DP5(4) -> ROS34PW2 when h |lambda| (Hairer's DOPRI5 estimate) exceeds this on
@@ -496,38 +487,10 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             stats[2] += 1
             need_k1 = False
         if not stiff:
-            # ---- DP5(4), as engine._dopri5, plus DOPRI5's stiffness estimate ----
-            for i in range(n):
-                y[i] = x[i] + hs * _D21 * k1[i]
-            RHS(t + _DC2 * hs, ts, y, p, road, k2, wk)
-            for i in range(n):
-                y[i] = x[i] + hs * (_D31 * k1[i] + _D32 * k2[i])
-            RHS(t + _DC3 * hs, ts, y, p, road, k3, wk)
-            for i in range(n):
-                y[i] = x[i] + hs * (_D41 * k1[i] + _D42 * k2[i] + _D43 * k3[i])
-            RHS(t + _DC4 * hs, ts, y, p, road, k4, wk)
-            for i in range(n):
-                y[i] = x[i] + hs * (_D51 * k1[i] + _D52 * k2[i] + _D53 * k3[i] + _D54 * k4[i])
-            RHS(t + _DC5 * hs, ts, y, p, road, k5, wk)
-            for i in range(n):
-                y6[i] = x[i] + hs * (_D61 * k1[i] + _D62 * k2[i] + _D63 * k3[i]
-                                     + _D64 * k4[i] + _D65 * k5[i])
-            RHS(t + hs, ts, y6, p, road, k6, wk)
-            for i in range(n):
-                xn[i] = x[i] + hs * (_DB1 * k1[i] + _DB3 * k3[i] + _DB4 * k4[i]
-                                     + _DB5 * k5[i] + _DB6 * k6[i])
-            RHS(t + hs, ts, xn, p, road, k7, wk)
+            # ---- the engine's DP5(4) step, plus DOPRI5's stiffness estimate ----
+            DP5_STAGES(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn)
             stats[2] += 6
-            err = 0.0
-            finite = True
-            for i in range(n):
-                if not abs(xn[i]) <= xlim[i]:
-                    finite = False
-                sc = atol[i] + rtol * max(abs(x[i]), abs(xn[i]))
-                e = hs * (_DE1 * k1[i] + _DE3 * k3[i] + _DE4 * k4[i] + _DE5 * k5[i]
-                          + _DE6 * k6[i] + _DE7 * k7[i]) / sc
-                err += e * e
-            err = math.sqrt(err / n)
+            err, finite = _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
         else:
             # ---- ROS34PW2, as _ros34pw2 ----
             if need_j:
@@ -573,19 +536,7 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 lam = math.sqrt(num / den) if den > 0.0 else 0.0
                 fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
             else:
-                while i_out < n_out and t_out[i_out] <= t + hs:
-                    th = (t_out[i_out] - t) / hs
-                    th2 = th * th
-                    for i in range(n):
-                        acc = k1[i] * (P[0, 0] * th + P[0, 1] * th2 + P[0, 2] * th2 * th
-                                       + P[0, 3] * th2 * th2)
-                        acc += k3[i] * (P[2, 1] * th2 + P[2, 2] * th2 * th + P[2, 3] * th2 * th2)
-                        acc += k4[i] * (P[3, 1] * th2 + P[3, 2] * th2 * th + P[3, 3] * th2 * th2)
-                        acc += k5[i] * (P[4, 1] * th2 + P[4, 2] * th2 * th + P[4, 3] * th2 * th2)
-                        acc += k6[i] * (P[5, 1] * th2 + P[5, 2] * th2 * th + P[5, 3] * th2 * th2)
-                        acc += k7[i] * (P[6, 1] * th2 + P[6, 2] * th2 * th + P[6, 3] * th2 * th2)
-                        out[i_out, i] = x[i] + hs * acc
-                    i_out += 1
+                i_out = _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
                 # DOPRI5's stiffness test: h |lambda| ~ h |k7 - k6| / |xn - y6|
                 num = 0.0
                 den = 0.0
