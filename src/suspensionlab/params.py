@@ -93,6 +93,18 @@ def show(value: Any, limit: int = 60) -> str:
     return one_line(text, limit)
 
 
+def did_you_mean(name: object, choices) -> str:
+    """`` (did you mean 'x'?)`` for the choice closest to an unknown name (case first, then
+    spelling), or "" when none is close or the name is not a short string."""
+    choices = list(choices)
+    if not isinstance(name, str) or len(name) >= 100:
+        return ""
+    lower = {c.lower(): c for c in choices}
+    close = ([lower[name.lower()]] if name.lower() in lower
+             else difflib.get_close_matches(name, choices, n=1))
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def show_path(path: str | os.PathLike[str]) -> str:
     """A file name for a message: printable and at most 200 characters (keeps the end)."""
     text = os.fspath(path)
@@ -488,13 +500,7 @@ def refuse_unknown(data: Mapping[Any, Any]) -> None:
         return
     shown = []
     for k in unknown[:MAX_ERRORS]:
-        hint = ""
-        if isinstance(k, str) and len(k) < 100:
-            lower = {f.lower(): f for f in fields}
-            close = ([lower[k.lower()]] if k.lower() in lower
-                     else difflib.get_close_matches(k, fields, n=1))
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-        shown.append(show(k, 60) + hint)
+        shown.append(show(k, 60) + did_you_mean(k, fields))
     more = f" and {len(unknown) - MAX_ERRORS} more" if len(unknown) > MAX_ERRORS else ""
     s = "s" if len(unknown) > 1 else ""
     raise ParameterError(f"unknown parameter{s} {', '.join(shown)}{more} (see "

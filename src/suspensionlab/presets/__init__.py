@@ -25,14 +25,13 @@ True
 
 from __future__ import annotations
 
-import difflib
 import json
 import os
 import re
 from pathlib import Path
 from typing import Any, Literal
 
-from ..params import ParameterError, Params, load_params, show, show_path
+from ..params import ParameterError, Params, did_you_mean, load_params, show, show_path
 
 __all__ = ["PROVENANCE_KEYS", "PresetError", "describe_source", "hardware", "load", "names",
            "path", "provenance", "resolve", "source"]
@@ -66,12 +65,7 @@ def names() -> tuple[str, ...]:
 
 def _unknown(name: object) -> PresetError:
     have = names()
-    hint = ""
-    if isinstance(name, str) and len(name) < 100:
-        lower = {n.lower(): n for n in have}
-        close = ([lower[name.lower()]] if name.lower() in lower
-                 else difflib.get_close_matches(name, have, n=1))
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+    hint = did_you_mean(name, have)
     return PresetError(f"unknown preset {show(name, 60)}{hint}; the presets are "
                        f"{', '.join(have) or 'none'}")
 

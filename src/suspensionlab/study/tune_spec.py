@@ -59,7 +59,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ..params import ParameterError, Params, read_toml, show, show_path
+from ..params import ParameterError, Params, did_you_mean, read_toml, show, show_path
 from ..scores import SCORE_KEYS
 
 #: Trials one study may ask for.
@@ -219,10 +219,7 @@ def _check_parameters(spec: TuneSpec) -> None:
     for name, r in spec.parameters.items():
         where = f"parameters.{name}"
         if name not in Params.model_fields:
-            import difflib
-
-            close = difflib.get_close_matches(name, Params.model_fields, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(name, Params.model_fields)
             raise SpecError(f"{where}: unknown parameter{hint}; see `suspensionlab params`")
         if not _tunable(name):
             why = ("the valve current limit is set by [hardware] u_max_mA"
