@@ -102,7 +102,7 @@ def reproduce_time(quick: bool) -> None:
 def league_time() -> None:
     """Wall time of the arena's default league and of a 5-seed ISO 8608 league (2 workers)."""
     from suspensionlab import compare
-    from suspensionlab.arena import DEFAULT_CONTROLLERS
+    from suspensionlab.studies.compare.run import DEFAULT_CONTROLLERS
 
     for label, roads, seeds in (("default league", None, 1),
                                 ("5-seed ISO league (A-D at 20 m/s, 100 m)",
@@ -116,10 +116,10 @@ def league_time() -> None:
 
 
 def robustness_throughput(n: int = 16) -> None:
-    """Monte Carlo robustness (suspensionlab.study.robustness): plant variants per second on 2
+    """Monte Carlo robustness (suspensionlab.studies.robustness): plant variants per second on 2
     workers, each variant on Cases 1-4 (3 s each) at the 1 kHz ECU, per controller."""
-    from suspensionlab.params import Params
-    from suspensionlab.study import robustness
+    from suspensionlab.model.params import Params
+    from suspensionlab.studies import robustness
 
     roads = ["case1", "case2", "case3", "case4"]
     for label, system in (("paper-gain NAC", "nac"), ("LQR", "lqr"), ("passive", "passive")):
@@ -217,13 +217,13 @@ def stiff_accuracy(cases: tuple[int, ...] = (1, 2, 3, 4)) -> None:
 
 
 def tune_throughput(trials: int = 16) -> None:
-    """`suspensionlab tune` (suspensionlab.study.tune): trials per second on 2 workers of the
+    """`suspensionlab tune` (suspensionlab.studies.tune.study): trials per second on 2 workers of the
     tiny study (examples/tune_tiny.toml: 2 gains, 2 roads of 1 s at the 1 kHz ECU), with and
     without the start-up (study creation, worker pool); then one trial of the hardware study
     (examples/tune_hardware.toml: 6 runs, 22 simulated s) on one core."""
     from pathlib import Path
 
-    from suspensionlab.study import tune
+    from suspensionlab.studies import tune
 
     ex = Path(__file__).resolve().parents[1] / "examples"
     spec = tune.load_spec(ex / "tune_tiny.toml")
@@ -242,7 +242,7 @@ def tune_throughput(trials: int = 16) -> None:
     print(f"tune, tiny study, {trials} trials on 2 workers: {dt:.1f} s, {trials / dt:.2f} "
           f"trials/s ({steady:.2f} trials/s after the first batch)", flush=True)
     hw = tune.load_spec(ex / "tune_hardware.toml")
-    from suspensionlab.params import Params
+    from suspensionlab.model.params import Params
 
     p = {n: getattr(Params(), n) for n in hw.parameters}
     tune.evaluate(hw, p)  # the passive references are cached in the process after this
@@ -256,8 +256,8 @@ def hardware_loop_time() -> None:
     """Time per sample of the ECU loop (discrete.simulate_sampled), warm, Case 1, 3 s."""
     import warnings
 
-    from suspensionlab.discrete import simulate_sampled
-    from suspensionlab.params import Params
+    from suspensionlab.sim.sampled import simulate_sampled
+    from suspensionlab.model.params import Params
 
     calm = Params(b3_scale=0.003, c1=5.0, c2=5.0, c3=0.3, c4=5.0)
     for system, prm in (("nac", calm), ("nac", Params()), ("lqr", Params(lqr_u_ref_mA=1.0))):
@@ -336,7 +336,7 @@ def fullcar_times(n: int = 2000) -> None:
 
     import suspensionlab.gym as sg
     from suspensionlab import simulate
-    from suspensionlab.vehicle.arena import full_road
+    from suspensionlab.studies.compare.full import full_road
 
     simulate("nac", vehicle="full", case=1, t_end=0.05)  # compiled (or loaded)
     t = time.perf_counter()

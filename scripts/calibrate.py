@@ -23,9 +23,9 @@ import sys
 import time
 
 from suspensionlab import simulate
-from suspensionlab.outdir import atomic_write
-from suspensionlab.params import DEFAULT_RBF_RANGE
-from suspensionlab.results import SimulationError
+from suspensionlab.infra.outdir import atomic_write
+from suspensionlab.model.params import DEFAULT_RBF_RANGE
+from suspensionlab.sim.results import SimulationError
 
 PAPER_NAC_COMP = {1: [80.0], 2: [75.0, 88.0], 3: [72.0], 4: [75.5]}
 # Margins that keep a verdict robust to the solver tolerance and the output grid
@@ -87,7 +87,7 @@ SENSITIVITY = {
 
 def sensitivity() -> None:
     """Do the assumed parameters drive any verdict? Every claim under each variation."""
-    from suspensionlab.claims import evaluate_claims
+    from suspensionlab.studies.paper.claims import evaluate_claims
 
     def verdicts(extra):
         runs = {(s, c): simulate(s, case=c, params=extra)

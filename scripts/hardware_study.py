@@ -66,7 +66,7 @@ def choose(df: pd.DataFrame) -> tuple[pd.Series, str]:
 
 def pick(args) -> None:
     from suspensionlab.hardware import Hardware
-    from suspensionlab.study.tune_spec import load_spec
+    from suspensionlab.studies.tune.spec import load_spec
 
     study = Path(args.study)
     spec = load_spec(args.spec)
@@ -105,7 +105,7 @@ def pick(args) -> None:
 
 
 def evaluate(args) -> None:
-    from suspensionlab.study import onhardware as H
+    from suspensionlab.studies import onhardware as H
 
     entries = H.default_entries()
     df = H.compare(entries, rates_hz=H.RATES_HZ, workers=args.workers)
@@ -124,8 +124,8 @@ def evaluate(args) -> None:
 
 
 def robustness(args) -> None:
-    from suspensionlab.study import onhardware as H
-    from suspensionlab.study import robustness as R
+    from suspensionlab.studies import onhardware as H
+    from suspensionlab.studies import robustness as R
 
     entries = [(e.label, e.system, e.params) for e in H.default_entries()
                if e.system != "passive" and e.label != "LQR arena weights"]
@@ -139,8 +139,8 @@ def robustness(args) -> None:
 
 def analysis(args) -> None:
     from suspensionlab import presets, simulate
-    from suspensionlab.analysis import fastest_mode
-    from suspensionlab.params import Params
+    from suspensionlab.sim.analysis import fastest_mode
+    from suspensionlab.model.params import Params
 
     for label, prm in [("paper gains", Params()), ("hardware-1kHz",
                                                    presets.load("hardware-1kHz"))]:

@@ -19,8 +19,8 @@ import warnings
 import numpy as np
 
 from suspensionlab import simulate
-from suspensionlab.discrete import simulate_sampled
-from suspensionlab.results import SimulationError
+from suspensionlab.sim.sampled import simulate_sampled
+from suspensionlab.sim.results import SimulationError
 
 
 def main() -> None:

@@ -17,11 +17,11 @@ import warnings
 from pathlib import Path
 
 from suspensionlab import simulate
-from suspensionlab.arena import rated_current_mA
+from suspensionlab.studies.compare.run import rated_current_mA
 from suspensionlab.figures import save_both
-from suspensionlab.vehicle.arena import full_road
+from suspensionlab.studies.compare.full import full_road
 from suspensionlab.vehicle.comfort import vehicle_scores
-from suspensionlab.vehicle.figures import fig_corner_motion, warp
+from suspensionlab.figures.vehicle import fig_corner_motion, warp
 from suspensionlab.vehicle.params import CORNERS, FullCarParams
 
 SPEC = "pothole:0.04x1.0@15:t0=0.1:wheels=left"

@@ -6,10 +6,10 @@ import pytest
 from typer.testing import CliRunner
 
 from suspensionlab import Params, compare, simulate
-from suspensionlab.analysis import jacobian
-from suspensionlab.arena import RATED_CURRENT_MA, league, plan, relative_to_passive
+from suspensionlab.sim.analysis import jacobian
+from suspensionlab.studies.compare.run import RATED_CURRENT_MA, league, plan, relative_to_passive
 from suspensionlab.controllers import lqr
-from suspensionlab.scores import SCORE_KEYS, scores
+from suspensionlab.scoring.scores import SCORE_KEYS, scores
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +136,7 @@ def test_linear_tire_may_pull():
 
 
 def test_cli_compare(tmp_path):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     run = CliRunner().invoke
     r = run(app, ["compare", "--controllers", "passive,skyhook", "--roads", "case1",
@@ -162,7 +162,7 @@ def test_a_run_shorter_than_the_mtvv_window_still_scores():
 
 
 def test_a_league_of_passive_alone_is_written_without_relative_figures(tmp_path):
-    from suspensionlab.league import write_league
+    from suspensionlab.studies.compare.league import write_league
 
     df = compare(["passive"], ["case1"])
     write_league(df, tmp_path / "lg")

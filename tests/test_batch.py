@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab import simulate, simulate_batch
-from suspensionlab.params import ParameterError, Params
+from suspensionlab.model.params import ParameterError, Params
 
 KEYS = ("max_abs_xs", "st_min", "st_max", "rh_max", "tire_load_ratio_max", "pl_max_abs",
         "u_max_abs", "rms_accel", "st_oscillation", "compensation_pct")
@@ -95,8 +95,8 @@ def test_bad_variant_containers(variants, match):
 
 
 def test_blocks_shrink_to_the_memory_cap():
-    from suspensionlab.batch import MAX_BATCH_BYTES, _block_size
-    from suspensionlab.systems import get_system
+    from suspensionlab.sim.batch import MAX_BATCH_BYTES, _block_size
+    from suspensionlab.sim.systems import get_system
 
     nac = get_system("nac")
     assert _block_size(nac, 3001, 256, 2) == 256

@@ -5,7 +5,7 @@ See docs/claims.md for the numbers."""
 
 import pytest
 
-from suspensionlab.claims import evaluate_claims
+from suspensionlab.studies.paper.claims import evaluate_claims
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_every_claim_has_a_row(claims):
 ])
 def test_verdicts_do_not_depend_on_assumed_parameters(claims, extra):
     """The assumed parameters (not in the paper) must not drive a conclusion."""
-    from suspensionlab.simulate import simulate
+    from suspensionlab.sim.simulate import simulate
 
     runs = {(s, c): simulate(s, case=c, params=extra) for s in ("nac", "annc", "passive")
             for c in (1, 2, 3, 4)}
@@ -87,7 +87,7 @@ import numpy as np  # noqa: E402
 from hypothesis import given  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from suspensionlab.claims import (  # noqa: E402
+from suspensionlab.studies.paper.claims import (  # noqa: E402
     PAPER_CASE2_INTERVALS,
     compare_readings,
     interval_jaccard,
@@ -150,7 +150,7 @@ def test_interval_measure_matches_counting_cells(a, b):
 
 def test_paper_case2_intervals_are_the_printed_ones():
     """The structured Case 2 intervals the measure uses are the report's printed strings."""
-    from suspensionlab.report import PAPER
+    from suspensionlab.apps.report import PAPER
 
     fmt = lambda iv: ", ".join(f"{a:.2f}-{b:.2f}" for a, b in iv)  # noqa: E731
     assert PAPER[2]["annc"]["overload"] == fmt(PAPER_CASE2_INTERVALS["annc"]) + " s"
@@ -161,7 +161,7 @@ def test_paper_case2_intervals_are_the_printed_ones():
 
 @pytest.fixture(scope="module")
 def linear_cases():
-    from suspensionlab.simulate import simulate
+    from suspensionlab.sim.simulate import simulate
 
     return {(s, c): simulate(s, case=c, params={"tire_contact": "linear"})
             for s in ("nac", "annc", "passive") for c in (1, 2, 3, 4)}

@@ -6,8 +6,8 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from suspensionlab.metrics import METRIC_KEYS
-from suspensionlab.simulate import simulate
+from suspensionlab.scoring.metrics import METRIC_KEYS
+from suspensionlab.sim.simulate import simulate
 
 runner = CliRunner()
 
@@ -17,7 +17,7 @@ CONTRACT_KEYS = {"max_abs_xs", "max_abs_xr", "compensation_pct", "st_min", "st_m
 
 
 def invoke(*args):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     return runner.invoke(app, list(args))
 
@@ -130,7 +130,7 @@ def test_json_is_a_plain_flag():
 
 
 def test_metrics_table_has_units_and_params_are_echoed(tmp_path):
-    from suspensionlab.metrics import METRIC_UNITS
+    from suspensionlab.scoring.metrics import METRIC_UNITS
 
     assert set(METRIC_UNITS) == CONTRACT_KEYS
     f = tmp_path / "heavy.toml"
@@ -209,7 +209,7 @@ def test_rk4_with_dt_runs_case2():
 
 
 def test_huge_error_message_is_capped(capsys):
-    from suspensionlab.cli import MAX_ERROR_CHARS, _print_error
+    from suspensionlab.apps.cli import MAX_ERROR_CHARS, _print_error
 
     _print_error("error", "[/b]" + "x" * 10_000 + "\nsecond line\x1b[31m")
     err = capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""Tests of suspensionlab.comfort: ISO 2631-1 whole-body vibration evaluation (docs/comfort.md).
+"""Tests of suspensionlab.scoring.comfort: ISO 2631-1 whole-body vibration evaluation (docs/comfort.md).
 
 In order of importance: the weightings against the ISO 8041-1:2017 Annex B tables (magnitude
 and phase, analogue and digital, within Table 5), the r.m.s., VDV and MTVV against the
@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy import signal
 
-from suspensionlab import comfort
+from suspensionlab.scoring import comfort
 
 # --------------------------------------------------------------------------- standard data
 # ISO 8041-1:2017 Annex B, Tables B.1-B.9: the design-goal weighting factor (4 significant

@@ -11,7 +11,7 @@ import pytest
 
 from suspensionlab import simulate
 from suspensionlab.controllers import CONTROLLERS, MEASURABLE
-from suspensionlab.systems import SYSTEMS, get_system
+from suspensionlab.sim.systems import SYSTEMS, get_system
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_runs.json").read_text())
 
@@ -61,8 +61,8 @@ def test_unmeasured_signals_are_nan_to_the_law():
     def none(t, y, xc, p, dxc, wk):
         return None
 
-    from suspensionlab.layout import pack
-    from suspensionlab.params import Params
+    from suspensionlab.model.layout import pack
+    from suspensionlab.model.params import Params
 
     p = pack(Params())
     x = np.zeros(6)
@@ -76,7 +76,7 @@ def test_unmeasured_signals_are_nan_to_the_law():
 
 @pytest.mark.parametrize("name", ["nac_noadapt", "nac_nolanding", "lk"])
 def test_ablations_fix_their_parameters(name):
-    from suspensionlab.params import ParameterError
+    from suspensionlab.model.params import ParameterError
 
     s = get_system(name)
     fixed = s.controller.fixed

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from suspensionlab import simulate
-from suspensionlab.analysis import closed_loop_eigenvalues, fastest_mode
-from suspensionlab.discrete import DiscreteNAC, simulate_sampled
-from suspensionlab.params import Params
+from suspensionlab.sim.analysis import closed_loop_eigenvalues, fastest_mode
+from suspensionlab.sim.sampled import DiscreteNAC, simulate_sampled
+from suspensionlab.model.params import Params
 from suspensionlab.road import case, flat
-from suspensionlab.zero_dynamics import linearise, simulate_zero_dynamics
+from suspensionlab.model.zero_dynamics import linearise, simulate_zero_dynamics
 
 
 def test_annc_has_no_filter_and_nac_tracks_it(cases):
@@ -113,7 +113,7 @@ def test_printed_vt_is_unphysical():
 
 
 def test_divergence_reports_time_and_state():
-    from suspensionlab.results import SimulationError
+    from suspensionlab.sim.results import SimulationError
 
     # kappa_Rh = 200 (40 x the calibrated value) blows the loop up at the first landing
     with pytest.raises(SimulationError, match=r"diverged .*at t = 0\.5\d* s; state: xs="):
@@ -147,7 +147,7 @@ def test_rk4_on_a_controller_needs_an_explicit_dt():
 
 
 def test_rk4_divergence_says_why_and_a_smaller_dt_works():
-    from suspensionlab.results import SimulationError
+    from suspensionlab.sim.results import SimulationError
 
     with pytest.raises(SimulationError) as err:
         simulate("nac", case=2, method="rk4", dt=1e-4)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from suspensionlab import events as ev
+from suspensionlab.road import events as ev
 from suspensionlab.road import Road, case
 
 HEIGHTS = st.floats(0.001, 0.2)
@@ -114,7 +114,7 @@ def same_road(a: Road, b: Road) -> bool:
 
 
 def test_specs_build_the_roads_they_name():
-    from suspensionlab.iso8608 import iso8608
+    from suspensionlab.road.iso import iso8608
 
     assert same_road(ev.parse_road_spec("case3").build(), case(3))
     assert same_road(ev.parse_road_spec(" CASE2 ").build(), case(2))
@@ -200,7 +200,7 @@ def test_bump_spec_round_trip(h, length, speed):
 
 def test_events_run_through_the_engine():
     # the bump built from sine rows gives the passive car the same ride as Case 2's bump
-    from suspensionlab.simulate import simulate
+    from suspensionlab.sim.simulate import simulate
 
     a = simulate("passive", road=ev.bump(0.05, 2.5, 20.0), t_end=1.5)
     b = simulate("passive", case=2, t_end=1.5)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from suspensionlab import simulate
 from suspensionlab.controllers import CONTROLLERS
-from suspensionlab.params import ParameterError, Params
+from suspensionlab.model.params import ParameterError, Params
 from suspensionlab.road import Road, bump, case, flat
 from suspensionlab.vehicle import road4
 from suspensionlab.vehicle.params import CORNERS, FullCarParams

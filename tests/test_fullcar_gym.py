@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import suspensionlab.gym as sg
-from suspensionlab import comfort
+from suspensionlab.scoring import comfort
 from suspensionlab.hardware import Hardware
 from suspensionlab.vehicle.comfort import K_FACTORS, seat_acceleration
 from suspensionlab.vehicle.params import CORNERS

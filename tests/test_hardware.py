@@ -1,4 +1,4 @@
-"""The hardware loop (suspensionlab.discrete.simulate_sampled with the options of
+"""The hardware loop (suspensionlab.sim.sampled.simulate_sampled with the options of
 suspensionlab.hardware): delay, current limit, converters, noise, estimator, every controller."""
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab.controllers import CONTROLLERS
-from suspensionlab.discrete import HW_OUTPUTS, simulate_sampled
+from suspensionlab.sim.sampled import HW_OUTPUTS, simulate_sampled
 from suspensionlab.hardware import Hardware, SensorNoise
 from suspensionlab.hardware import estimator as est
 from suspensionlab.hardware.ecu import quantise
-from suspensionlab.params import Params
-from suspensionlab.results import SimulationError
+from suspensionlab.model.params import Params
+from suspensionlab.sim.results import SimulationError
 
 # a NAC that the ideal 1 kHz loop does not destabilise (docs/hardware.md): small c_i, b3 scaled
 CALM = dict(b3_scale=0.003, c1=5.0, c2=5.0, c3=0.3, c4=5.0)
@@ -180,7 +180,7 @@ def test_system_name_comes_first():
 def test_a_slow_ecu_is_recorded_between_its_samples():
     """At 500 Hz the default grid is 1 ms (ISO 2631 weighting needs 800 Hz): the records at
     the samples are those of the 2 ms grid, and the plant moves in between."""
-    from suspensionlab.scores import scores
+    from suspensionlab.scoring.scores import scores
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -201,7 +201,7 @@ def test_a_slow_ecu_is_recorded_between_its_samples():
 def test_cli_run_on_an_ecu():
     from typer.testing import CliRunner
 
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     r = CliRunner().invoke(app, ["run", "--case", "1", "--t-end", "1.2", "--system", "lqr",
                                  "--params", "lqr-1kHz", "--hardware", "ecu-1kHz"])
@@ -214,7 +214,7 @@ def test_cli_run_on_an_ecu():
 def test_a_small_sustained_oscillation_of_a_rated_valve_is_a_limit_cycle():
     """The first study's pick keeps a 51 Hz, ~0.7 mA oscillation after Case 1 in the 1 kHz
     ECU: under the unrated 1 mA floor, but 18 % of the 3.73 mA rating: flagged."""
-    from suspensionlab.discrete import limit_cycle_threshold_mA
+    from suspensionlab.sim.sampled import limit_cycle_threshold_mA
 
     assert limit_cycle_threshold_mA(3.73) == pytest.approx(0.1865)
     assert limit_cycle_threshold_mA(None) == 1.0
@@ -242,7 +242,7 @@ def test_options_that_would_be_ignored_are_refused(kw, match):
 
 
 def test_default_grid_keeps_iso_weighting_at_every_rate():
-    from suspensionlab.scores import scores
+    from suspensionlab.scoring.scores import scores
 
     for rate in (1550.0, 700.0):
         with warnings.catch_warnings():
@@ -255,7 +255,7 @@ def test_default_grid_keeps_iso_weighting_at_every_rate():
 def test_cli_hardware_refuses_what_it_would_ignore():
     from typer.testing import CliRunner
 
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     for args in (["--hardware", "ecu-1kHz", "--method", "rk4", "--dt", "1e-5"],
                  ["--seed", "3"]):
@@ -264,7 +264,7 @@ def test_cli_hardware_refuses_what_it_would_ignore():
 
 
 def test_discrete_nac_refuses_a_step_longer_than_a_second():
-    from suspensionlab.discrete import DiscreteNAC
+    from suspensionlab.sim.sampled import DiscreteNAC
 
     with pytest.raises(ValueError, match="at most 1 s"):
         DiscreteNAC().step(dict(xs=0, vs=0, xu=0, vu=0, PL=0, Av=0, xr=0, vr=0), dt=1e9)

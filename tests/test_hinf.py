@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from suspensionlab import Params, simulate
 from suspensionlab.controllers import CONTROLLERS, hinf
-from suspensionlab.params import ParameterError
+from suspensionlab.model.params import ParameterError
 
 
 @pytest.fixture
@@ -33,7 +33,7 @@ def test_without_slycot_simulate_says_how_to_install_it(no_slycot):
 
 
 def test_without_slycot_the_cli_fails_with_one_line(no_slycot):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     r = CliRunner().invoke(app, ["run", "--system", "hinf", "--case", "1", "--t-end", "0.5"])
     assert r.exit_code == 2
@@ -103,7 +103,7 @@ def test_simulator_linearised_loop_has_the_designs_eigenvalues(control):
     weight is only in the design) and the padding state's (only in the compiled controller).
     Friction off (no linearisation at rest; the design's centre damping is then the model's)
     and the plant's valve gain at the nominal one the design uses."""
-    from suspensionlab.analysis import jacobian
+    from suspensionlab.sim.analysis import jacobian
 
     prm = Params(Fc0=0.0, Fs0=0.0, Ku=3.025e-6)
     d = hinf.design(prm)
@@ -124,9 +124,9 @@ def test_simulator_linearised_loop_has_the_designs_eigenvalues(control):
 def _jacobian_with(prm_design, **plant):
     """d(dx/dt)/dx at rest of the loop closed by the design for ``prm_design``, on a plant
     whose parameter vector has the entries ``plant`` (layout names) changed."""
-    from suspensionlab import layout
-    from suspensionlab.analysis import jacobian
-    from suspensionlab.systems import get_system
+    from suspensionlab.model import layout
+    from suspensionlab.sim.analysis import jacobian
+    from suspensionlab.sim.systems import get_system
 
     s = get_system("hinf")
     p = s.pack(prm_design)
@@ -165,7 +165,7 @@ def test_bisection_fallback_finds_hinfsyns_gamma(control, design, monkeypatch):
 
 def test_runs_the_cases_and_an_iso_road_better_than_passive(control):
     from suspensionlab import compare
-    from suspensionlab.arena import RATED_CURRENT_MA
+    from suspensionlab.studies.compare.run import RATED_CURRENT_MA
 
     roads = ["case1", "case2", "case3", "case4", "iso:C@20:len=50"]
     df = compare(["passive", "hinf"], roads, budgets="ideal", workers=1)

@@ -14,7 +14,7 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from suspensionlab.params import (
+from suspensionlab.model.params import (
     MAX_FILE_BYTES,
     ParameterError,
     Params,
@@ -154,7 +154,7 @@ def test_parameter_file_kinds(tmp_path):
 
 def test_pack_refuses_a_non_finite_derived_quantity():
     """A bypassed validation (model_construct) is refused by name, not by an assert."""
-    from suspensionlab.layout import pack
+    from suspensionlab.model.layout import pack
 
     prm = Params.model_construct(**{**Params().model_dump(), "Ch": 1e300, "Vt": 1e-300})
     with pytest.raises(ParameterError, match=r"derived quantity b3 = inf is not finite.*Ch"):
@@ -165,8 +165,8 @@ def test_pack_refuses_a_non_finite_derived_quantity():
 def test_every_field_at_both_ends_gives_a_finite_loop(name):
     """Tiny masses used to reach the eigenvalue solver as NaN ("Array must not contain infs
     or NaNs"); within the bounds, the parameter vector and the linearised loop are finite."""
-    from suspensionlab.analysis import closed_loop_eigenvalues
-    from suspensionlab.layout import pack
+    from suspensionlab.sim.analysis import closed_loop_eigenvalues
+    from suspensionlab.model.layout import pack
 
     for v in bounds(name):
         if name == "Ct" and v == 0:
@@ -183,7 +183,7 @@ def test_every_field_at_both_ends_gives_a_finite_loop(name):
 
 
 def test_cli_params_refuses_hostile_files_in_one_line(tmp_path):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     runner = CliRunner()
     binary = tmp_path / "binary.toml"

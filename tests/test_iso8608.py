@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import welch
 
-from suspensionlab import iso8608 as iso
+from suspensionlab.road import iso
 from suspensionlab.road import Road
 
 CLASSES = st.sampled_from(list("ABCDEFGHabcdefgh"))

@@ -1,12 +1,12 @@
-"""The hardware comparison and the preset's targets (suspensionlab.study.onhardware)."""
+"""The hardware comparison and the preset's targets (suspensionlab.studies.onhardware)."""
 
 from __future__ import annotations
 
 import pandas as pd
 import pytest
 
-from suspensionlab.params import Params
-from suspensionlab.study import onhardware as H
+from suspensionlab.model.params import Params
+from suspensionlab.studies import onhardware as H
 
 LABEL = "NAC hardware-1kHz"
 

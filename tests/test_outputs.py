@@ -20,14 +20,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from suspensionlab import outdir as O
-from suspensionlab.outdir import MARKER, OutputDirError
+from suspensionlab.infra import outdir as O
+from suspensionlab.infra.outdir import MARKER, OutputDirError
 
 runner = CliRunner()
 
 
 def invoke(*args):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     return runner.invoke(app, [str(a) for a in args])
 
@@ -63,13 +63,13 @@ def no_work(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the experiments ran before the output folder was checked")
 
-    monkeypatch.setattr("suspensionlab.report.run_all", boom)
+    monkeypatch.setattr("suspensionlab.apps.report.run_all", boom)
 
 
 # --- item 1: nothing the user owns is deleted or overwritten -----------------------------
 
 def test_reproduce_refuses_a_folder_of_user_files(tmp_path, no_work):
-    from suspensionlab.report import write_report
+    from suspensionlab.apps.report import write_report
 
     before = user_folder(tmp_path / "mine")
     with pytest.raises(OutputDirError, match=r"mine: is not empty .*sub/, thesis\.txt"):
@@ -87,7 +87,7 @@ def test_reproduce_cli_out_dot_with_user_files(tmp_path, monkeypatch, no_work):
 
 
 def test_reproduce_refuses_a_previous_report_with_a_user_file_added(tmp_path, no_work):
-    from suspensionlab.report import write_report
+    from suspensionlab.apps.report import write_report
 
     out = tmp_path / "rep"
     fake_report(out)
@@ -122,7 +122,7 @@ def test_report_swap_replaces_only_its_own_files(tmp_path):
 
 def test_interrupted_reproduce_leaves_the_previous_report_and_no_temporary(tmp_path,
                                                                            monkeypatch):
-    from suspensionlab.report import write_report
+    from suspensionlab.apps.report import write_report
 
     out = fake_report(tmp_path / "rep")
     before = snapshot(out)
@@ -130,7 +130,7 @@ def test_interrupted_reproduce_leaves_the_previous_report_and_no_temporary(tmp_p
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("suspensionlab.report.run_all", interrupted)
+    monkeypatch.setattr("suspensionlab.apps.report.run_all", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_report(out, quick=True)
     assert snapshot(out) == before
@@ -212,7 +212,7 @@ def test_run_out_refuses_before_simulating(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("simulated before the output folder was checked")
 
-    monkeypatch.setattr(sys.modules["suspensionlab.simulate"], "simulate", boom)
+    monkeypatch.setattr(sys.modules["suspensionlab.sim.simulate"], "simulate", boom)
     r = invoke("run", "--case", "1", "--system", "passive", "--out", tmp_path / "mine")
     one_line_error(r, "mine", "thesis.txt")
     assert snapshot(tmp_path / "mine") == before
@@ -291,7 +291,7 @@ def mode(p: Path) -> int:
 
 
 def test_atomic_writes_honour_the_umask(tmp_path, umask):
-    from suspensionlab.results import atomic_write, atomic_write_text
+    from suspensionlab.sim.results import atomic_write, atomic_write_text
 
     assert O.current_umask() == umask
     plain = tmp_path / "plain.txt"
@@ -329,8 +329,8 @@ def test_umask_fallback_without_proc(monkeypatch, umask):
 
 DRIVER = textwrap.dedent("""
     import os, sys, time
-    from suspensionlab import experiments as E
-    from suspensionlab.report import write_report
+    from suspensionlab.studies.paper import experiments as E
+    from suspensionlab.apps.report import write_report
 
     D = sys.argv[1]
 
@@ -422,7 +422,7 @@ def test_a_swap_killed_between_its_renames_gets_the_old_report_back(tmp_path):
 # --- item 25: the compile cache and the local cluster -------------------------------------
 
 def test_cache_folder_must_be_private(tmp_path):
-    from suspensionlab._jit import _private_cache_dir
+    from suspensionlab.numerics.jit import _private_cache_dir
 
     fresh = tmp_path / "a" / "b"
     path, warning = _private_cache_dir(fresh, "numba-x")
@@ -460,7 +460,7 @@ def test_cache_folder_must_be_private(tmp_path):
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
                     reason="needs root to give a folder to another user")
 def test_cache_folder_of_another_user_is_not_used(tmp_path):
-    from suspensionlab._jit import _private_cache_dir
+    from suspensionlab.numerics.jit import _private_cache_dir
 
     d = tmp_path / "theirs"
     d.mkdir(mode=0o700)
@@ -500,7 +500,7 @@ def test_local_cluster_serves_no_http(tmp_path):
     import psutil
     from distributed import Client
 
-    from suspensionlab._cluster import local_cluster
+    from suspensionlab.infra.parallel import local_cluster
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         info = client.scheduler_info()
@@ -546,7 +546,7 @@ def test_old_cache_generations_are_pruned_safely(tmp_path):
     os.utime(kept["recent"], (time.time() - 6 * 86400,) * 2)
 
     # _jit on its own (the cache is set up when it is imported), without the whole package
-    import suspensionlab._jit as jit_mod
+    import suspensionlab.numerics.jit as jit_mod
 
     code = ("import importlib.util as u\n"
             f"s = u.spec_from_file_location('sl_jit', {jit_mod.__file__!r})\n"

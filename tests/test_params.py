@@ -5,7 +5,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from suspensionlab.params import LABELS, ParameterError, Params, load_params, make_params
+from suspensionlab.model.params import LABELS, ParameterError, Params, load_params, make_params
 
 
 def test_defaults_are_the_paper_with_labels():

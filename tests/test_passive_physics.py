@@ -7,8 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from suspensionlab import simulate
-from suspensionlab.experiments import steady_amplitude
-from suspensionlab.params import Params
+from suspensionlab.studies.paper.experiments import steady_amplitude
+from suspensionlab.model.params import Params
 from suspensionlab.road import case, flat, sinusoid
 
 

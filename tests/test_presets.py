@@ -11,13 +11,13 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from suspensionlab import presets
-from suspensionlab.params import ParameterError, Params
+from suspensionlab.model.params import ParameterError, Params
 
 runner = CliRunner()
 
 
 def invoke(*args):
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     return runner.invoke(app, list(args))
 
@@ -47,7 +47,7 @@ def test_every_shipped_preset_loads_and_has_provenance(name):
     assert isinstance(doc["figures"], list)
     presets.hardware(name)  # the loop it was made for, if it names one, is a valid Hardware
     # a preset is an ordinary parameter file: the same Params as --params FILE
-    from suspensionlab.params import load_params
+    from suspensionlab.model.params import load_params
     assert load_params(presets.path(name)) == prm
 
 

@@ -17,9 +17,9 @@ from hypothesis import strategies as st
 from markdown_it import MarkdownIt
 
 from suspensionlab import figures as F
-from suspensionlab import report as R
-from suspensionlab.params import Params
-from suspensionlab.results import Result, SolverStats
+from suspensionlab.apps import report as R
+from suspensionlab.model.params import Params
+from suspensionlab.sim.results import Result, SolverStats
 from suspensionlab.road import case as road_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -212,7 +212,7 @@ def test_regular_install_embeds_the_docs(tmp_path):
     run_dir = tmp_path / "elsewhere"
     run_dir.mkdir()
     code = (
-        "import importlib.resources as r, pathlib, suspensionlab.report as R\n"
+        "import importlib.resources as r, pathlib, suspensionlab.apps.report as R\n"
         f"site = pathlib.Path({str(site)!r})\n"
         "assert pathlib.Path(R.__file__).is_relative_to(site), R.__file__\n"
         "assert pathlib.Path(str(r.files('suspensionlab._docs'))).is_relative_to(site)\n"
@@ -292,7 +292,7 @@ def test_reproduce_summary_wraps_instead_of_cutting(width, monkeypatch, tmp_path
     from rich.console import Console
     from typer.testing import CliRunner
 
-    import suspensionlab.cli as cli
+    import suspensionlab.apps.cli as cli
 
     claims = [{"id": f"X-{i}", "claim": "a claim worded at some length " * 4 + f"end{i}",
                "ours": "0.565-0.634, 0.648-0.688, 0.708-0.754 [bold]x[/] " * 2 + f"fin{i}",

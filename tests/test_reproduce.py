@@ -9,11 +9,11 @@ import jsonschema
 import pytest
 from test_report_render import MDI, dangling_links, tables
 
-from suspensionlab.claims import evaluate_claims
-from suspensionlab.experiments import SWEEP_AMPLITUDE
-from suspensionlab.params import Params
-from suspensionlab.report import SCHEMA_PATH, write_report
-from suspensionlab.simulate import simulate
+from suspensionlab.studies.paper.claims import evaluate_claims
+from suspensionlab.studies.paper.experiments import SWEEP_AMPLITUDE
+from suspensionlab.model.params import Params
+from suspensionlab.apps.report import SCHEMA_PATH, write_report
+from suspensionlab.sim.simulate import simulate
 
 FIGS = [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]
 
@@ -113,7 +113,7 @@ def test_twice_gives_identical_metrics(quick_report, tmp_path):
 
 
 def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch):
-    from suspensionlab import outdir
+    from suspensionlab.infra import outdir
 
     out = tmp_path / "rep"
     out.mkdir()
@@ -199,7 +199,7 @@ def test_errata_e1_text_matches_what_the_engine_does():
     """Errata E1 (issue 8, item 14): the printed Vt is accepted as a parameter, the passive
     suspension runs with it, and a controller run is refused before it starts with the mode
     and the step count the errata quote."""
-    from suspensionlab.report import packaged_doc
+    from suspensionlab.apps.report import packaged_doc
 
     e1 = " ".join(packaged_doc("errata").split('<a id="e2">')[0].split('<a id="e1">')[1].split())
     prm = Params().replace(Vt=135.4e-13)

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from suspensionlab.events import bump, pothole, step
-from suspensionlab.iso8608 import iso8608
+from suspensionlab.road.events import bump, pothole, step
+from suspensionlab.road.iso import iso8608
 from suspensionlab.road import case, flat, from_samples, sinusoid
 from suspensionlab.vehicle import road4
 

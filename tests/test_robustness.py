@@ -1,4 +1,4 @@
-"""Monte Carlo robustness (suspensionlab.study.robustness): the variants, the plant/design
+"""Monte Carlo robustness (suspensionlab.studies.robustness): the variants, the plant/design
 split, the counting and the Wilson intervals."""
 
 import math
@@ -9,12 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from suspensionlab import discrete
+from suspensionlab.sim import sampled as discrete
 from suspensionlab.hardware import Hardware
-from suspensionlab.params import Params
-from suspensionlab.results import SimulationError
-from suspensionlab.scores import scores
-from suspensionlab.study import robustness as rb
+from suspensionlab.model.params import Params
+from suspensionlab.sim.results import SimulationError
+from suspensionlab.scoring.scores import scores
+from suspensionlab.studies import robustness as rb
 
 NOMINAL = Params()
 #: the 1 kHz ECU without sensor noise: runs that differ only in the plant are comparable

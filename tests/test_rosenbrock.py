@@ -1,4 +1,4 @@
-"""The Rosenbrock-W integrator ROS34PW2 (suspensionlab.rosenbrock): order, stiffness, the
+"""The Rosenbrock-W integrator ROS34PW2 (suspensionlab.numerics.rosenbrock): order, stiffness, the
 engine's contracts (breakpoints, statuses, dense output), agreement with DP5(4), the batch,
 and method="auto". DP5(4) stays the reference."""
 
@@ -10,9 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from suspensionlab import SimulationError, rosenbrock, simulate, simulate_batch
-from suspensionlab.engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
-from suspensionlab.params import Params
+from suspensionlab import SimulationError, simulate, simulate_batch
+
+from suspensionlab.numerics import rosenbrock
+from suspensionlab.numerics.engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
+from suspensionlab.model.params import Params
 
 ROAD = (np.zeros((0, 4)), np.zeros((0, 5)), np.zeros(0), np.zeros((4, 0)))
 NOBP = np.zeros(0)
@@ -165,8 +167,8 @@ def test_simulate_failures_raise():
 
 
 def _hybrid_and_dp5(system, case, t_end, params=None):
-    from suspensionlab.simulate import output_grid, resolve_road
-    from suspensionlab.systems import get_system
+    from suspensionlab.sim.simulate import output_grid, resolve_road
+    from suspensionlab.sim.systems import get_system
 
     sysm = get_system(system)
     prm = sysm.effective(Params().replace(**(params or {})))

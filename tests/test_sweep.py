@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from suspensionlab.cli import app
-from suspensionlab.sweep import SpecError, chunk_path, load_spec, plan_runs, run_sweep
+from suspensionlab.apps.cli import app
+from suspensionlab.studies.sweep import SpecError, chunk_path, load_spec, plan_runs, run_sweep
 
 SPEC = """
 [sweep]
@@ -174,7 +174,7 @@ def test_zero_samples_and_cli_exit_code(tmp_path):
 
 def test_figure_axes_named_with_units(reference):
     from suspensionlab.figures import plt
-    from suspensionlab.sweep import sweep_figures
+    from suspensionlab.studies.sweep import sweep_figures
 
     _, df = reference
     figs = sweep_figures(df, ["Cs", "Ku", "ms"])
@@ -192,7 +192,7 @@ def test_figure_axes_named_with_units(reference):
 def test_liftoff_histogram_shows_only_runs_with_liftoff(reference):
     """100 runs without liftoff used to be a spike at 0 in a -0.5..0.5 s histogram."""
     from suspensionlab.figures import plt
-    from suspensionlab.sweep import sweep_figures
+    from suspensionlab.studies.sweep import sweep_figures
 
     _, df = reference
     df = df.copy()
@@ -218,7 +218,7 @@ def test_sweep_usage_line_names_spec():
 
 def test_scheduler_address(tmp_path):
     """--scheduler ADDRESS: connected to, used, and the connection closed afterwards."""
-    from suspensionlab._cluster import local_cluster
+    from suspensionlab.infra.parallel import local_cluster
 
     spec = tmp_path / "small.toml"
     spec.write_text("[sweep]\nsystems = ['passive']\ncases = [1]\nsamples = 4\nchunk_size = 2\n"
@@ -235,7 +235,7 @@ def test_scheduler_address(tmp_path):
 def test_example_spec_is_valid():
     from pathlib import Path
 
-    from suspensionlab.sweep import make_plan
+    from suspensionlab.studies.sweep import make_plan
 
     spec, _ = load_spec(Path(__file__).parents[1] / "examples" / "sweep.toml")
     plan = make_plan(spec)

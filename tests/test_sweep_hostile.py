@@ -17,9 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from suspensionlab import sweep as sw
-from suspensionlab.cli import app
-from suspensionlab.sweep import ManifestError, SpecError, SweepWarning, load_spec, run_sweep
+from suspensionlab.studies import sweep as sw
+from suspensionlab.apps.cli import app
+from suspensionlab.studies.sweep import ManifestError, SpecError, SweepWarning, load_spec, run_sweep
 
 BASE = """
 [sweep]

@@ -19,11 +19,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from suspensionlab.arena import rated_current_mA
-from suspensionlab.params import Params, load_params
-from suspensionlab.results import SimulationError
-from suspensionlab.study import tune
-from suspensionlab.study.tune_spec import SpecError, spec_from_dict
+from suspensionlab.studies.compare.run import rated_current_mA
+from suspensionlab.model.params import Params, load_params
+from suspensionlab.sim.results import SimulationError
+from suspensionlab.studies import tune
+from suspensionlab.studies.tune.spec import SpecError, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 ISO = "iso:C@20:len=20"
@@ -443,7 +443,7 @@ def test_a_crash_stops_the_study_and_the_rerun_completes_it(tmp_path, monkeypatc
 def test_second_driver_on_a_study_is_refused(tmp_path):
     import fcntl
 
-    from suspensionlab.outdir import OutputDirError
+    from suspensionlab.infra.outdir import OutputDirError
 
     spec = spec_from_dict(tiny(study__trials=1))
     out = tune.outdir.claim(tmp_path / "s", "tune")
@@ -509,7 +509,7 @@ def test_resume_after_sigkill(tmp_path):
 def invoke(*args: str):
     from typer.testing import CliRunner
 
-    from suspensionlab.cli import app
+    from suspensionlab.apps.cli import app
 
     return CliRunner().invoke(app, list(args))
 

@@ -1,5 +1,5 @@
 """ISO 2631-1 on the full car, its arena scores and ``compare --vehicle full``
-(suspensionlab.vehicle.comfort, suspensionlab.vehicle.arena)."""
+(suspensionlab.vehicle.comfort, suspensionlab.studies.compare.full)."""
 
 import math
 import warnings
@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from suspensionlab import comfort, simulate
-from suspensionlab.arena import compare, league, plan
-from suspensionlab.cli import app
-from suspensionlab.scores import SCORE_KEYS, scores
-from suspensionlab.vehicle.arena import full_road, split_wheels
+from suspensionlab import simulate
+
+from suspensionlab.scoring import comfort
+from suspensionlab.studies.compare.run import compare, league, plan
+from suspensionlab.apps.cli import app
+from suspensionlab.scoring.scores import SCORE_KEYS, scores
+from suspensionlab.studies.compare.full import full_road, split_wheels
 from suspensionlab.vehicle.comfort import (
     FULL_SCORE_KEYS,
     K_FACTORS,
@@ -192,8 +194,8 @@ def test_cli_compare_vehicle_full(tmp_path):
 def test_rated_budget_limits_every_corner():
     """The rated budget limits every corner's current: the NAC on the one-sided pothole
     saturates at rated_current_mA at all four corners (unlimited, it diverges)."""
-    from suspensionlab.arena import Job, rated_current_mA
-    from suspensionlab.vehicle.arena import run_full_job
+    from suspensionlab.studies.compare.run import Job, rated_current_mA
+    from suspensionlab.studies.compare.full import run_full_job
 
     row = run_full_job(Job("nac", POTHOLE + ":wheels=fl", 0, "rated", 0.6, "full"),
                        FullCarParams())

@@ -1,5 +1,5 @@
 """``python -m suspensionlab``: the same command line as ``suspensionlab``."""
 
-from .cli import app
+from .apps.cli import app
 
 app()

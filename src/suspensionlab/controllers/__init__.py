@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layout import C_GND, C_SKY, K_A, K_P, KU_NOM, LIN_K, pack
-from ..params import Params
+from ..model.layout import C_GND, C_SKY, K_A, K_P, KU_NOM, LIN_K, pack
+from ..model.params import Params
 from . import hinf as _hinf
 from . import lqr as _lqr
 from . import nac as _nac

@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from .._jit import jit, specialise
-from ..plant import N_PLANT, plant_rhs, saturate_current, tire_force, tire_outputs
-from ..road import road_eval
+from ..model.plant import N_PLANT, plant_rhs, saturate_current, tire_force, tire_outputs
+from ..numerics.jit import jit, specialise
+from ..road.profile import road_eval
 
 MEASURABLE = ("xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr")
 N_MEAS = len(MEASURABLE)

@@ -68,9 +68,10 @@ from typing import Any
 
 import numpy as np
 
-from .._jit import jit
-from ..layout import HINF, HINF_N_MAX, N_P_EXT
-from ..layout import pack as _pack
+from ..model.layout import HINF, HINF_N_MAX, N_P_EXT
+from ..model.layout import pack as _pack
+from ..numerics.jit import jit
+from .lqr import linear_model
 
 N_STATES = 7  # at most the generalised plant's order (6 plant states + the accel. weight)
 N_M = 3  # measurements used: xs - xu, vs, PL
@@ -153,7 +154,6 @@ def design_model(prm) -> tuple[np.ndarray, ...]:
     """(A, B, E, B_F, B_Q, Kq): the LQR's model with the friction sector's centre as extra
     damping, and the input columns of a force between the masses (N) and a flow into the
     cylinder (m^3/s)."""
-    from .lqr import linear_model
 
     A, B, E = linear_model(prm)
     A = A.copy()

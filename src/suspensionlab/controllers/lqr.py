@@ -26,8 +26,9 @@ import math
 
 import numpy as np
 
-from .._jit import jit
-from ..layout import LIN_K
+from ..model.layout import LIN_K
+from ..model.params import ParameterError
+from ..numerics.jit import jit
 
 N_STATES = 0
 N_WORK = 0
@@ -70,7 +71,6 @@ def design(prm) -> np.ndarray:
     """The LQR gain K (1 x 6, mA per SI unit of z) by python-control's ``lqr``."""
     import control
 
-    from ..params import ParameterError
 
     A, B, _ = linear_model(prm)
     Q, R = weights(prm)

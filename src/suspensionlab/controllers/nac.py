@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import jit
-from ..backstepping import control_law
-from ..landing_tire import landing_rate, road_holding_ratio, x9
-from ..layout import BETA_MAX, BETA_MIN, CH, CV, FILTERED, GAMMA2, MU_BETA, N_NODES, SIGMA2
-from ..plant import tire_force
+from ..model.backstepping import control_law
+from ..model.landing_tire import landing_rate, road_holding_ratio, x9
+from ..model.layout import BETA_MAX, BETA_MIN, CH, CV, FILTERED, GAMMA2, MU_BETA, N_NODES, SIGMA2
+from ..model.plant import tire_force
+from ..numerics.jit import jit
 
 # controller-state indices (relative to the controller's own states)
 XF, XL, W0, BETA_HAT = 0, 1, 2, 17

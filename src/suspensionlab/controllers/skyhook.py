@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
-from .._jit import jit
-from ..layout import AP, BETA_E, C_GND, C_SKY, CD, CTP, K_A, K_P, KU_NOM, PS, RHO, TAU_V, VT
+from ..model.layout import AP, BETA_E, C_GND, C_SKY, CD, CTP, K_A, K_P, KU_NOM, PS, RHO, TAU_V, VT
+from ..numerics.jit import jit
 
 N_STATES = 0
 N_WORK = 0

@@ -39,14 +39,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .. import comfort
-from .._jit import jit
-from ..engine import _P, OK, Compiled
 from ..hardware import Hardware
 from ..hardware.ecu import sos_step
 from ..hardware.options import ADC_RANGES
-from ..layout import U_EXT
-from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y
+from ..model.layout import U_EXT
+from ..numerics.engine import _P, OK, Compiled
+from ..numerics.jit import jit
+from ..scoring import comfort
+from ..sim.results import SolverStats
+from ..sim.sampled import _hardware
+from ..studies.compare.full import full_road, parse_full_spec, split_wheels
+from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y, vehicle_scores
 from ..vehicle.fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
@@ -57,6 +60,8 @@ from ..vehicle.fullcar import (
     open_loop_pair,
 )
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
+from ..vehicle.simulate import BODY_STATES, _names, build_full_result, get_full_system
+from .policies import ControllerPolicy, episode
 from .quarter import OBSERVATIONS, Reward
 
 #: gyro noise density (deg/s/sqrt(Hz)) and range (rad/s, 250 deg/s): assumed, a Bosch
@@ -118,10 +123,6 @@ class FullCarEnv(gym.Env):
                  hardware: Hardware | str = "ecu-1kHz", t_end: float | None = None,
                  reward: Reward | None = None, gyros: bool = True,
                  seat: tuple[float, float] = (SEAT_X, SEAT_Y)):
-        from ..arena import _default_t_end
-        from ..discrete import _hardware
-        from ..vehicle.arena import parse_full_spec, split_wheels
-        from ..vehicle.simulate import get_full_system
 
         self.params = resolve_fullcar_params(params)
         self.hardware = _hardware(hardware, self.params.fl)
@@ -133,7 +134,7 @@ class FullCarEnv(gym.Env):
         self.spec_text = road
         self._road_spec = parse_full_spec(road)
         self._wheels = split_wheels(road)[1]
-        end = _default_t_end(self._road_spec) if t_end is None else t_end
+        end = self._road_spec.default_t_end() if t_end is None else t_end
         if isinstance(end, bool) or not isinstance(end, (int, float)) or \
                 not (math.isfinite(end) and 0 < end <= 600):
             raise ValueError(f"t_end must be a number of seconds in (0, 600] (got {t_end!r})")
@@ -188,7 +189,6 @@ class FullCarEnv(gym.Env):
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        from ..vehicle.arena import full_road
 
         super().reset(seed=seed)
         sp = self._road_spec
@@ -290,8 +290,6 @@ class FullCarEnv(gym.Env):
         """The episode so far as a :class:`~suspensionlab.vehicle.result.FullCarResult` (set
         ``record = True`` before ``reset``): :func:`~suspensionlab.vehicle.comfort.
         vehicle_scores` applies to it."""
-        from ..results import SolverStats
-        from ..vehicle.simulate import BODY_STATES, _names, build_full_result
 
         if not self._trace:
             raise ValueError("no recorded episode: set env.record = True before reset()")
@@ -325,7 +323,6 @@ class FullCarPolicy:
     """
 
     def __init__(self, system: str, env: FullCarEnv, params: FullCarParams | None = None):
-        from .policies import ControllerPolicy
 
         fc = env.params if params is None else resolve_fullcar_params(params)
         self.name = system
@@ -346,8 +343,6 @@ def score_full(env: FullCarEnv, policy, seed: int = 0, label: str = "policy") ->
     """One episode as a row of the full-car league (the columns of ``compare --vehicle
     full``: controller, road, seed, budget, t_end_s, status, the vehicle scores) plus the
     reward."""
-    from ..vehicle.comfort import vehicle_scores
-    from .policies import episode
 
     res, total = episode(env, policy, seed)
     row = {"controller": label, "road": env.spec_text, "seed": env.road_seed,

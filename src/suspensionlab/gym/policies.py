@@ -16,13 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from ..discrete import controller_stepper
 from ..hardware import estimator as _est
 from ..hardware.ecu import kalman_correct, kalman_predict, quantise, valve_model
-from ..layout import AP
-from ..plant import N_PLANT
-from ..simulate import resolve_params
-from ..systems import get_system
+from ..model.layout import AP
+from ..model.plant import N_PLANT
+from ..presets import resolve_params
+from ..scoring.scores import scores
+from ..sim.sampled import controller_stepper
+from ..sim.systems import get_system
 from .quarter import QuarterCarEnv
 
 
@@ -107,7 +108,6 @@ def score(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0
           label: str = "policy") -> dict[str, Any]:
     """One episode as a row of the arena's league (:func:`suspensionlab.arena.run_job`'s
     columns: controller, road, seed, budget, t_end_s, status, the scores) plus the reward."""
-    from ..scores import scores
 
     res, total = episode(env, policy, seed)
     row = {"controller": label, "road": env.spec_text, "seed": env.road_seed,

@@ -30,21 +30,23 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .. import comfort
-from .._jit import jit
 from ..controllers.base import BASE_OUTPUTS
-from ..discrete import _OPEN_LOOP, open_loop_rhs
-from ..engine import _P, OK
-from ..events import parse_road_spec
 from ..hardware import Hardware
 from ..hardware.ecu import quantise, sos_step
 from ..hardware.options import ADC_RANGES
-from ..layout import U_EXT, pack
-from ..params import Params
-from ..plant import N_PLANT, contact_force, tire_force
-from ..road import road_eval
-from ..simulate import resolve_params
-from ..systems import PLANT_STATES, plant_scale
+from ..model.layout import U_EXT, pack
+from ..model.params import Params
+from ..model.plant import N_PLANT, contact_force, tire_force
+from ..numerics.engine import _P, OK
+from ..numerics.jit import jit
+from ..presets import resolve_params
+from ..road.events import parse_road_spec
+from ..road.profile import road_eval
+from ..scoring import comfort
+from ..sim.results import SolverStats
+from ..sim.sampled import _OPEN_LOOP, _hardware, open_loop_rhs
+from ..sim.simulate import build_result
+from ..sim.systems import PLANT_STATES, plant_scale
 
 OBSERVATIONS = ("ST", "as", "au", "PL")
 
@@ -122,8 +124,6 @@ class QuarterCarEnv(gym.Env):
     def __init__(self, road: str = "iso:C@20:len=100", params: Params | dict | str | None = None,
                  hardware: Hardware | str = "ecu-1kHz", t_end: float | None = None,
                  reward: Reward | None = None):
-        from ..arena import _default_t_end
-        from ..discrete import _hardware
 
         self.params = resolve_params(params)
         self.hardware = _hardware(hardware, self.params)
@@ -132,7 +132,7 @@ class QuarterCarEnv(gym.Env):
                              "action space is bounded)")
         self.spec_text = road
         self._road_spec = parse_road_spec(road)
-        end = _default_t_end(self._road_spec) if t_end is None else float(t_end)
+        end = self._road_spec.default_t_end() if t_end is None else float(t_end)
         if not (math.isfinite(end) and 0 < end <= 600):
             raise ValueError(f"t_end must be in (0, 600] s (got {t_end!r})")
         self.ts = 1.0 / float(self.hardware.rate_hz)
@@ -234,8 +234,6 @@ class QuarterCarEnv(gym.Env):
         True`` before ``reset``): the arena's scores apply to it."""
         from types import SimpleNamespace
 
-        from ..results import SolverStats
-        from ..simulate import build_result
 
         if not self._trace:
             raise ValueError("no recorded episode: set env.record = True before reset()")

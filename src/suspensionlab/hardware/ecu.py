@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from .._jit import jit
-from ..layout import AP
+from ..model.layout import AP
+from ..numerics.jit import jit
 from .estimator import N_EST, N_MEAS_KF
 from .options import ADC_RANGES, Hardware
 

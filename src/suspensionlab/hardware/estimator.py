@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ..params import Params
+from ..model.params import Params
 from .options import ADC_RANGES, Hardware
 
 N_EST = 6  # xs, vs, xu, vu, xr, vr

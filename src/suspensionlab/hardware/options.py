@@ -40,6 +40,9 @@ from pydantic import (
     model_validator,
 )
 
+from ..model.params import Params
+from ..model.valve import rated_current_mA
+
 Num = StrictFloat | StrictInt
 G0 = 9.80665  # m/s^2 per g (standard gravity, for the accelerometer densities in g)
 
@@ -144,8 +147,6 @@ class Hardware(BaseModel):
         """A realistic ECU: ``rate_hz``, one sample of delay, the rated valve current for
         ``params`` (default parameters: 3.73 mA), realistic sensor noise, 12-bit ADC and
         DAC, the Kalman estimator; ``changes`` override any field."""
-        from ..arena import rated_current_mA
-        from ..params import Params
 
         base = dict(rate_hz=rate_hz, delay_samples=1,
                     u_max_mA=rated_current_mA(params if params is not None else Params()),

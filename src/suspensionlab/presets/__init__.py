@@ -28,10 +28,13 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from ..params import ParameterError, Params, did_you_mean, load_params, show, show_path
+from ..hardware import Hardware
+from ..infra.checks import did_you_mean, show, show_path, shown
+from ..model.params import ParameterError, Params, load_params, make_params
 
 __all__ = ["PROVENANCE_KEYS", "PresetError", "describe_source", "hardware", "load", "names",
            "path", "provenance", "resolve", "source"]
@@ -186,7 +189,6 @@ def hardware(name: str) -> Any:
         return None
     from pydantic import ValidationError
 
-    from ..hardware import Hardware
 
     if not isinstance(spec, dict):
         raise PresetError(f"preset {name}: 'hardware' in its provenance must be an object of "
@@ -264,3 +266,20 @@ def describe_source(value: str | os.PathLike[str]) -> str:
     """``"preset NAME"`` or ``"FILE"``, for a message about where parameters came from."""
     kind, text = source(value)
     return f"preset {text}" if kind == "preset" else text
+
+
+def resolve_params(params: Params | dict | str | Path | None) -> Params:
+    """Params from a Params object, a dict of overrides, a TOML file path or a preset name
+    (:mod:`suspensionlab.presets`; the rule of :func:`suspensionlab.presets.source`)."""
+    if params is None:
+        return Params()
+    if isinstance(params, Params):
+        return params
+    if isinstance(params, Mapping):
+        return make_params(dict(params))
+    if isinstance(params, str):
+        return resolve(params)
+    if isinstance(params, Path):
+        return load_params(params)
+    raise TypeError("params must be a Params, a dict of overrides or the path of a TOML file "
+                    f"(got {shown(params)})")

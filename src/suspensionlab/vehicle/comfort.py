@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import comfort
-from ..scores import SCORE_KEYS, valve_flow
+from ..scoring import comfort
+from ..scoring.scores import SCORE_KEYS, valve_flow
 from .params import CORNERS
 
 #: The default seat point (the driver of a left-hand-drive car), m from the CG: x forward,

@@ -34,18 +34,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import jit, specialise
 from ..controllers.base import N_MEAS, measure
 from ..controllers.skyhook import track_force
-from ..layout import AP, MS, MU, N_P_EXT, U_EXT, W_STATIC
-from ..plant import (
+from ..model.layout import AP, MS, MU, N_P_EXT, U_EXT, W_STATIC
+from ..model.plant import (
     contact_force,
     plant_rhs,
     saturate_current,
     suspension_force,
     tire_force,
 )
-from ..road import road_eval
+from ..numerics.jit import jit, specialise
+from ..road.profile import road_eval
 
 # body states
 Z, VZ, TH, WTH, PH, WPH = range(6)

@@ -39,7 +39,7 @@ from pydantic import (
     model_validator,
 )
 
-from ..params import (
+from ..model.params import (
     ParameterError,
     Params,
     _number,

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as _metrics
-from ..results import SignalAccess, SolverStats, atomic_write, json_safe
+from ..scoring import metrics as _metrics
+from ..sim.results import SignalAccess, SolverStats, atomic_write, json_safe
 from .params import CORNERS, FullCarParams
 from .road4 import Road4
 

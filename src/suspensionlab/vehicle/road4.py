@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import iso8608 as _iso
-from ..road import Road, flat
-from ..road import case as _case
+from ..road import iso as _iso
+from ..road.events import parse_road_spec
+from ..road.profile import Road, flat
+from ..road.profile import case as _case
 from .params import CORNERS
 
 WHEEL_SETS = {"all": CORNERS, "left": ("fl", "rl"), "right": ("fr", "rr"),
@@ -278,7 +279,6 @@ def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | f
     is put under ``wheels``, its rear wheels wheelbase / speed later; a Case, ``sine`` or
     ``flat`` (no speed) under ``wheels`` at the same time.
     """
-    from ..events import parse_road_spec
 
     spec = parse_road_spec(text)
     kw = spec.kwargs

@@ -18,11 +18,24 @@ import numpy as np
 from ..controllers import CONTROLLERS, Controller
 from ..controllers.base import MEASURABLE
 from ..controllers.skyhook import SIGNAL_NAMES as SKY_SIGNALS
-from ..engine import _P, NONFINITE, OK, TOO_MANY, Compiled
-from ..params import Params
-from ..results import SimulationError, SolverStats
-from ..road import Road
-from ..systems import _effective, get_system, plant_scale
+from ..infra.checks import check_choice
+from ..model.layout import pack
+from ..model.params import Params
+from ..numerics.engine import _P, NONFINITE, OK, TOO_MANY, Compiled
+from ..road.profile import Road
+from ..sim.checks import (
+    BACKENDS,
+    STATUS,
+    check_numbers,
+    check_output_size,
+    check_solver,
+    check_work,
+    output_grid,
+    resolve_road,
+)
+from ..sim.checks import initial_state as quarter_x0
+from ..sim.results import SimulationError, SolverStats
+from ..sim.systems import _effective, get_system, plant_scale
 from .fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
@@ -130,7 +143,6 @@ def _passive() -> FullCarSystem:
 
 
 def _pack_quarter(prm: Params) -> np.ndarray:
-    from ..layout import pack
 
     return pack(prm)
 
@@ -198,7 +210,6 @@ def get_full_system(name: str) -> FullCarSystem:
 def resolve_road4(case: int | None, road: Road | Road4 | None) -> Road4:
     """The four-wheel road: a Road4 as given, a Road (or Case n) under all four wheels in
     phase; neither: Case 1 in phase."""
-    from ..simulate import resolve_road
 
     if isinstance(road, Road4):
         if case is not None:
@@ -210,9 +221,8 @@ def resolve_road4(case: int | None, road: Road | Road4 | None) -> Road4:
     return in_phase(resolve_road(case, road))
 
 
-def _initial_state(sysm: FullCarSystem, fc: FullCarParams, x0: Any,
+def initial_state(sysm: FullCarSystem, fc: FullCarParams, x0: Any,
                    xlim: np.ndarray) -> np.ndarray:
-    from ..simulate import _initial_state as quarter_x0
 
     shim = type("S", (), {"initial_state": staticmethod(lambda prm: sysm.initial_state(fc)),
                           "state_names": sysm.state_names, "name": f"the full car {sysm.name}"})
@@ -248,21 +258,11 @@ def simulate_full(system: str = "passive", case: int | None = None,
     -------
     FullCarResult
     """
-    from ..simulate import (
-        _STATUS,
-        BACKENDS,
-        _check_numbers,
-        _check_work,
-        check_choice,
-        check_output_size,
-        check_solver,
-        output_grid,
-    )
 
     sysm = get_full_system(system)
     method = check_choice("method", method, FULL_CAR_METHODS)
     backend = check_choice("backend", backend, BACKENDS)
-    t_end, dt_out, rtol, max_step, dt = _check_numbers(t_end, dt_out, rtol, max_step, dt)
+    t_end, dt_out, rtol, max_step, dt = check_numbers(t_end, dt_out, rtol, max_step, dt)
     atol_scale, max_steps, scipy_method = check_solver(atol_scale, max_steps, backend, method,
                                                        scipy_method)
     if method == "rk4" and dt is None:
@@ -281,13 +281,13 @@ def simulate_full(system: str = "passive", case: int | None = None,
     n_signals = len(sysm.state_names) + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)
     atol, xlim = sysm.tolerances(fc, rtol, atol_scale)
-    x_init = _initial_state(sysm, fc, x0, xlim)
+    x_init = initial_state(sysm, fc, x0, xlim)
     t_out = output_grid(t_end, dt_out)
-    note = _road_end_note(rd, float(t_out[-1]))
+    note = road_end_note(rd, float(t_out[-1]))
     bps = rd.breakpoints(float(t_out[-1]))
     explicit = backend == "numba" or scipy_method in ("RK45", "RK23", "DOP853")
     for prm in dict.fromkeys(fc.corners):  # the corners' loops, linearised at rest
-        _check_work(sysm.quarter, get_system(sysm.quarter).effective(prm), float(t_out[-1]),
+        check_work(sysm.quarter, get_system(sysm.quarter).effective(prm), float(t_out[-1]),
                     t_out.size, bps.size, method, dt, max_step, max_steps, explicit)
     p = sysm.pack(fc)
     ra = rd.arrays
@@ -309,7 +309,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
         elif status == TOO_MANY:
             msg = f"full car {system}: too many steps (max_steps = {max_steps})"
         else:
-            msg = f"full car {system}: {_STATUS.get(status, status)}"
+            msg = f"full car {system}: {STATUS.get(status, status)}"
             if detail:
                 msg += f" ({detail})"
         raise SimulationError(msg, float(tf), state)
@@ -320,7 +320,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
                              {"road_held_after_s": note} if note is not None else {})
 
 
-def _road_end_note(rd: Road4, t_end: float) -> float | None:
+def road_end_note(rd: Road4, t_end: float) -> float | None:
     import warnings
 
     end = rd.end_time()

@@ -1,0 +1,1 @@
+"""suspensionlab.figures."""

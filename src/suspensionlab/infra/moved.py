@@ -1,0 +1,93 @@
+"""The modules that moved when the package was grouped by domain (release 0.2).
+
+Old import paths keep working for one release: importing one gives the module at its new
+place and a :class:`DeprecationWarning` that names it. :data:`MOVED` is the list the README
+prints; ``suspensionlab.simulate`` (the module) is not aliased, because that name is the
+function :func:`suspensionlab.simulate`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import sys
+import warnings
+from types import ModuleType
+
+#: old module -> new module
+MOVED: dict[str, str] = {
+    "suspensionlab._cluster": "suspensionlab.infra.parallel",
+    "suspensionlab._jit": "suspensionlab.numerics.jit",
+    "suspensionlab.analysis": "suspensionlab.sim.analysis",
+    "suspensionlab.arena": "suspensionlab.studies.compare.run",
+    "suspensionlab.backstepping": "suspensionlab.model.backstepping",
+    "suspensionlab.batch": "suspensionlab.sim.batch",
+    "suspensionlab.claims": "suspensionlab.studies.paper.claims",
+    "suspensionlab.cli": "suspensionlab.apps.cli",
+    "suspensionlab.comfort": "suspensionlab.scoring.comfort",
+    "suspensionlab.discrete": "suspensionlab.sim.sampled",
+    "suspensionlab.engine": "suspensionlab.numerics.engine",
+    "suspensionlab.events": "suspensionlab.road.events",
+    "suspensionlab.experiments": "suspensionlab.studies.paper.experiments",
+    "suspensionlab.filter": "suspensionlab.model.filter",
+    "suspensionlab.iso8608": "suspensionlab.road.iso",
+    "suspensionlab.landing_tire": "suspensionlab.model.landing_tire",
+    "suspensionlab.layout": "suspensionlab.model.layout",
+    "suspensionlab.league": "suspensionlab.studies.compare.league",
+    "suspensionlab.metrics": "suspensionlab.scoring.metrics",
+    "suspensionlab.outdir": "suspensionlab.infra.outdir",
+    "suspensionlab.params": "suspensionlab.model.params",
+    "suspensionlab.passive": "suspensionlab.model.passive",
+    "suspensionlab.plant": "suspensionlab.model.plant",
+    "suspensionlab.rbf": "suspensionlab.model.rbf",
+    "suspensionlab.report": "suspensionlab.apps.report",
+    "suspensionlab.results": "suspensionlab.sim.results",
+    "suspensionlab.rosenbrock": "suspensionlab.numerics.rosenbrock",
+    "suspensionlab.scores": "suspensionlab.scoring.scores",
+    "suspensionlab.study": "suspensionlab.studies",
+    "suspensionlab.study.onhardware": "suspensionlab.studies.onhardware",
+    "suspensionlab.study.pareto": "suspensionlab.studies.tune.pareto",
+    "suspensionlab.study.robustness": "suspensionlab.studies.robustness",
+    "suspensionlab.study.tune": "suspensionlab.studies.tune.study",
+    "suspensionlab.study.tune_spec": "suspensionlab.studies.tune.spec",
+    "suspensionlab.sweep": "suspensionlab.studies.sweep",
+    "suspensionlab.systems": "suspensionlab.sim.systems",
+    "suspensionlab.vehicle.arena": "suspensionlab.studies.compare.full",
+    "suspensionlab.vehicle.figures": "suspensionlab.figures.vehicle",
+    "suspensionlab.zero_dynamics": "suspensionlab.model.zero_dynamics",
+}
+
+
+class _Alias(importlib.abc.Loader):
+    def __init__(self, new: str) -> None:
+        self.new = new
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        warnings.warn(f"{spec.name} moved to {self.new}; the old path goes in the next "
+                      "release", DeprecationWarning, stacklevel=3)
+        module = importlib.import_module(self.new)
+        self.spec = module.__spec__
+        return module
+
+    def exec_module(self, module: ModuleType) -> None:
+        """Nothing to run: the module was imported at its new place. The import system has
+        just set its ``__spec__`` to the old name's; it keeps its own."""
+        module.__spec__ = self.spec
+
+
+class MovedFinder(importlib.abc.MetaPathFinder):
+    """Finds an old module path of :data:`MOVED` and gives the module at its new path."""
+
+    def find_spec(self, fullname: str, path=None, target=None):
+        new = MOVED.get(fullname)
+        if new is None:
+            return None
+        return importlib.machinery.ModuleSpec(fullname, _Alias(new),
+                                              is_package=new == "suspensionlab.studies")
+
+
+def install() -> None:
+    """Put :class:`MovedFinder` on ``sys.meta_path`` (once)."""
+    if not any(isinstance(f, MovedFinder) for f in sys.meta_path):
+        sys.meta_path.insert(0, MovedFinder())  # before the path finder: no second copy

@@ -1,0 +1,267 @@
+"""Compilation helpers: one place decides how the physics is compiled and cached.
+
+Numba's on-disk cache keys a function on its own source file only, so a change in a callee
+defined in another module leaves a stale cached caller. Every compiled function of the package
+is therefore cached under a directory named after a hash of the package's compiled sources:
+any edit to any of them gives a fresh cache, and an installed release reuses its cache across
+processes (the cold-start cost is paid once per release).
+
+`pure` turns a compiled function back into plain Python, recursively, so the SciPy reference
+backend evaluates exactly the same equations without Numba.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import re
+import shutil
+import stat
+import time
+import types
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numba
+from numba.core import config as _nb_config
+from numba.core.registry import CPUDispatcher
+
+_PKG_DIR = Path(__file__).resolve().parents[1]
+# Modules whose functions are compiled; their text defines the cache generation.
+_COMPILED_MODULES = (
+    "numerics/jit.py",
+    "model/layout.py",
+    "road/profile.py",
+    "model/plant.py",
+    "model/passive.py",
+    "model/filter.py",
+    "model/landing_tire.py",
+    "model/rbf.py",
+    "model/backstepping.py",
+    "numerics/engine.py",
+    "sim/batch.py",
+    "sim/sampled.py",
+    "hardware/ecu.py",
+    "controllers/base.py",
+    "controllers/nac.py",
+    "controllers/skyhook.py",
+    "controllers/lqr.py",
+    "controllers/hinf.py",
+    "numerics/rosenbrock.py",
+    "vehicle/fullcar.py",
+)
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256(numba.__version__.encode())
+    for name in _COMPILED_MODULES:
+        path = _PKG_DIR / name
+        if path.exists():
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+class CacheDirWarning(UserWarning):
+    """The on-disk compile cache is not used (a folder others could write to, or none)."""
+
+
+def _cache_base() -> Path:
+    base = os.environ.get("SUSPENSIONLAB_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        base = str(Path(xdg) / "suspensionlab")
+    return Path(base).expanduser().absolute()
+
+
+def _unsafe(path: Path, inside: bool = False) -> str | None:
+    """Why ``path`` may not hold (or, ``inside`` the cache, be) a cache that is unpickled
+    (None: it may)."""
+    try:
+        st = os.lstat(path) if inside else os.stat(path)
+    except OSError as exc:
+        return f"not usable ({exc.strerror or exc})"
+    if stat.S_ISLNK(st.st_mode):
+        return "a symbolic link"
+    if not inside and not stat.S_ISDIR(st.st_mode):
+        return "not a directory"
+    if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
+        return f"owned by another user (uid {st.st_uid})"
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"writable by group or others (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def _private_cache_dir(base: Path, leaf: str) -> tuple[Path | None, str | None]:
+    """``base/leaf``, created with mode 0o700 (and any missing parent), if it is safe to load
+    compiled code from: it and ``base`` (and every folder created here) owned by this user
+    and not writable by group or others. Returns (path, None) or (None, the warning).
+
+    Numba's cache files are pickles: anyone who can write to the folder can make this
+    process run their code.
+    """
+    def refuse(d: Path, why: str, what: str = "folder") -> tuple[None, str]:
+        if "writable" in why:
+            fix = f"chmod go-w {d}" if what == "folder" else f"chmod -R go-w {target}"
+        else:
+            fix = f"use a folder of your own (set SUSPENSIONLAB_CACHE_DIR) or remove {d}"
+        return None, (f"suspensionlab: the Numba cache {what} {d} is {why}; compiling "
+                      f"without the on-disk cache (fix: {fix})")
+
+    target = base / leaf
+    missing = []
+    p = target
+    while not os.path.lexists(p) and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    if base not in missing and (why := _unsafe(base)):  # nothing is created in it then
+        return refuse(base, why)
+    for d in reversed(missing):
+        try:
+            os.mkdir(d, 0o700)
+        except FileExistsError:
+            pass
+        except OSError as exc:
+            return None, (f"suspensionlab: cannot create the Numba cache folder {d} "
+                          f"({exc.strerror or exc}); compiling without the on-disk cache "
+                          "(set SUSPENSIONLAB_CACHE_DIR to a private folder)")
+    for d in [base, *[m for m in missing if m not in (base, target)], target]:
+        if why := _unsafe(d):
+            return refuse(d, why)
+    # what an earlier process (another umask) wrote inside must be private too
+    for root, dirs, files in os.walk(target):
+        for name in dirs + files:
+            if why := _unsafe(Path(root, name), inside=True):
+                return refuse(Path(root, name), why, "entry")
+    if stat.S_IMODE(os.stat(target).st_mode) & 0o077:
+        # no one else may even enter it: Numba creates its subfolders with the umask's mode
+        with contextlib.suppress(OSError):
+            os.chmod(target, 0o700)
+    return target, None
+
+
+PRUNE_AFTER_S = 7 * 86400.0
+"""A cache generation unused for longer than this (s) is removed when a new one is created."""
+_GENERATION = re.compile(r"numba-[0-9a-f]{16}")
+
+
+def _prune_generations(base: Path, current: Path, created: bool,
+                       max_age_s: float = PRUNE_AFTER_S) -> list[Path]:
+    """Mark ``current`` as used now; if it was just ``created``, remove the old generations.
+
+    Every source edit or release makes a new ``numba-<hash>`` folder, so old ones pile up.
+    Removed are only folders directly in ``base`` named ``numba-`` + 16 hex digits, other than
+    ``current``, owned by this user, and not used (mtime, which this function refreshes on
+    every use) for more than ``max_age_s``. A symbolic link is never followed nor removed.
+    Call it only with a ``base`` that passed :func:`_private_cache_dir` (no one else can
+    create or swap entries in it). Best effort: an error leaves the entry and is not raised.
+    Returns the folders removed.
+    """
+    with contextlib.suppress(OSError):
+        os.utime(current)  # folder mtime = last use (Numba does not touch it on a cache hit)
+    if not created:
+        return []
+    removed = []
+    now = time.time()
+    try:
+        entries = list(os.scandir(base))
+    except OSError:
+        return []
+    for e in entries:
+        try:
+            if (not _GENERATION.fullmatch(e.name) or e.name == current.name
+                    or not e.is_dir(follow_symlinks=False)):
+                continue
+            st = e.stat(follow_symlinks=False)
+            if ((hasattr(os, "geteuid") and st.st_uid != os.geteuid())
+                    or now - st.st_mtime <= max_age_s):
+                continue
+            # rmtree never follows a symlink inside (and refuses one at the top)
+            shutil.rmtree(e.path)
+            removed.append(Path(e.path))
+        except OSError:
+            continue
+    return removed
+
+
+def _cache_dir() -> str | None:
+    base, leaf = _cache_base(), f"numba-{_source_hash()}"
+    created = not os.path.lexists(base / leaf)
+    path, warning = _private_cache_dir(base, leaf)
+    if warning or path is None:
+        # one line (no source line: the 'file' is not a real one), once per process
+        warnings.warn_explicit(str(warning), CacheDirWarning, "suspensionlab", 0)
+        return None  # an unsafe cache folder: nothing is read, written or removed there
+    _prune_generations(base, path, created)
+    return str(path)
+
+
+# None: compile without the on-disk cache (never load pickles from an unsafe folder)
+CACHE_DIR = _cache_dir()
+
+
+def jit(func: Callable | None = None, **kwargs: Any):
+    """``numba.njit(cache=True)`` with the package's own, source-hashed cache directory
+    (``numba.njit`` without a cache if that folder is not private, see ``CACHE_DIR``, or with
+    ``cache=False``, for functions bound to code outside the package such as a test's).
+
+    NumPy's error model: a float division by zero gives inf or NaN, which the integrators
+    report as a non-finite state with its time, instead of Python's check on every division
+    (10-20 % of a closed-loop right-hand side, measured; results are otherwise identical).
+    """
+    kwargs = {"error_model": "numpy", **kwargs}
+    cache = kwargs.pop("cache", True)
+
+    def wrap(f: Callable):
+        if CACHE_DIR is None or not cache:
+            return numba.njit(cache=False, **kwargs)(f)
+        old = _nb_config.CACHE_DIR
+        _nb_config.CACHE_DIR = CACHE_DIR
+        try:
+            return numba.njit(cache=True, **kwargs)(f)
+        finally:
+            _nb_config.CACHE_DIR = old
+
+    return wrap(func) if func is not None else wrap
+
+
+def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
+               inline: bool = False, **bindings: Any):
+    """Compile a copy of ``template`` with some global names bound to other objects.
+
+    This is how one integrator source serves every system: the integrator calls a global
+    ``RHS``; each system gets its own cached copy with ``RHS`` bound to its right-hand side.
+    A dispatcher passed as an argument would defeat Numba's cache (its type is the object).
+    """
+    g = dict(template.__globals__)
+    g.update(bindings)
+    f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
+    f.__qualname__ = name
+    f.__module__ = template.__module__
+    opts: dict[str, Any] = {"cache": cache}
+    if parallel:
+        opts["parallel"] = True
+    if inline:  # a step of an integrator: inlined into it at Numba IR level, like its body
+        opts["inline"] = "always"
+    return jit(f, **opts)
+
+
+_PURE: dict[int, Callable] = {}
+
+
+def pure(fn: Callable) -> Callable:
+    """Plain-Python copy of a compiled function whose compiled callees are plain Python too."""
+    key = id(fn)
+    if key in _PURE:
+        return _PURE[key]
+    py = fn.py_func if isinstance(fn, CPUDispatcher) else fn
+    g = dict(py.__globals__)
+    out = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+    _PURE[key] = out
+    for name in py.__code__.co_names:
+        obj = g.get(name)
+        if isinstance(obj, CPUDispatcher):
+            g[name] = pure(obj)
+    return out

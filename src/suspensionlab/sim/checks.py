@@ -1,0 +1,199 @@
+"""The checks every runner makes before it starts (simulate, batch, sampled, full car).
+
+A run is refused up front, with a one-line message naming the argument, when an argument is of
+the wrong type or out of range, or when the run is too large to finish: an output grid above
+:data:`MAX_RESULT_BYTES`, more integrator steps than ``max_steps`` (estimated from the
+linearised loop's fastest mode), or an explicit step beyond the stability limit at rest.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..infra.checks import check_choice, check_int, check_real, shown
+from ..model.params import Params
+from ..numerics.engine import NONFINITE, TOO_MANY, UNDERFLOW
+from ..road.profile import Road
+from ..road.profile import case as road_case
+from .analysis import closed_loop_eigenvalues
+
+STATUS = {NONFINITE: "the state diverged (non-finite or beyond 1e6 x its scale)",
+           UNDERFLOW: "the step size fell below its minimum", TOO_MANY: "too many steps"}
+
+
+METHODS = ("dopri5", "rk4", "rosenbrock", "auto")
+
+
+BACKENDS = ("numba", "scipy")
+
+
+SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+EXPLICIT_SCIPY = ("RK45", "RK23", "DOP853")
+
+
+#: the largest output a run may allocate (states and signals on the output grid), bytes
+MAX_RESULT_BYTES = 4 * 2**30
+
+
+MAX_STEPS_LIMIT = 2**62
+
+
+# |h lambda| limits on the imaginary axis: DP5(4) about 3.3, classical RK4 2.8
+STABILITY = {"dopri5": 3.3, "rk4": 2.8}
+
+
+# a fastest mode above this is not the nominal loop's (8.1e3 rad/s): name the likely cause
+UNPHYSICAL_MODE = 1e5
+
+
+def resolve_road(case: int | None, road: Road | None) -> Road:
+    """The road of ``case`` (1-4) or ``road``; neither: Case 1; both: ValueError."""
+    if road is not None and case is not None:
+        raise ValueError("give either case= or road=, not both")
+    if road is not None:
+        if not isinstance(road, Road):
+            raise TypeError(f"road must be a suspensionlab.road.Road (got {shown(road)})")
+        return road
+    if case is None:
+        return road_case(1)
+    if isinstance(case, (bool, np.bool_)) or not isinstance(case, numbers.Integral):
+        raise TypeError(f"case must be the integer 1, 2, 3 or 4 (got {shown(case)})")
+    if int(case) not in (1, 2, 3, 4):
+        raise ValueError(f"case must be 1, 2, 3 or 4 (got {int(case)})")
+    return road_case(int(case))
+
+
+def output_grid(t_end: float, dt_out: float) -> np.ndarray:
+    """The uniform output grid 0, dt_out, ..., (nearest multiple of dt_out to t_end)."""
+    n_out = int(round(t_end / dt_out)) + 1
+    return np.linspace(0.0, (n_out - 1) * dt_out, n_out)
+
+
+def check_solver(atol_scale: Any, max_steps: Any, backend: str, method: str,
+                 scipy_method: Any) -> tuple[float | None, int, str | None]:
+    """The solver arguments shared by the quarter and the full car, checked: (atol_scale,
+    max_steps, scipy_method)."""
+    if atol_scale is not None:
+        atol_scale = check_real("atol_scale", atol_scale)
+        if not 1e-20 <= atol_scale <= 1.0:  # a scale of each state's typical size
+            raise ValueError(f"atol_scale must be in [1e-20, 1] (got {atol_scale:g})")
+    max_steps = check_int("max_steps", max_steps, 1, MAX_STEPS_LIMIT)
+    if backend == "scipy":
+        if method != "dopri5":
+            raise ValueError("method applies to the numba backend; the scipy backend uses "
+                             "scipy_method")
+        scipy_method = check_choice("scipy_method", "RK45" if scipy_method is None
+                                    else scipy_method, SCIPY_METHODS)
+    elif scipy_method is not None:
+        raise ValueError("scipy_method applies to backend='scipy' only")
+    return atol_scale, max_steps, scipy_method
+
+
+def check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float,
+                   dt: float | None = None) -> tuple[float, float, float, float, float | None]:
+    """The time and tolerance arguments as floats, checked (types, ranges, dt_out <= t_end)."""
+    t_end = check_real("t_end", t_end, "s")
+    dt_out = check_real("dt_out", dt_out, "s")
+    rtol = check_real("rtol", rtol)
+    max_step = check_real("max_step", max_step, "s")
+    if dt is not None:
+        dt = check_real("dt", dt, "s")
+    if dt_out > t_end:
+        raise ValueError(f"dt_out ({dt_out:g} s) must not exceed t_end ({t_end:g} s)")
+    if not 1e-13 <= rtol <= 1e-1:
+        raise ValueError(f"rtol must be in [1e-13, 0.1] (got {rtol:g})")
+    return t_end, dt_out, rtol, max_step, dt
+
+
+def check_output_size(t_end: float, dt_out: float, n_signals: int) -> int:
+    """The number of output samples; refuse an output grid larger than MAX_RESULT_BYTES."""
+    n = t_end / dt_out + 1.0
+    size = n * (n_signals + 8) * 8.0  # states, outputs and the metrics' temporaries
+    if not size <= MAX_RESULT_BYTES:
+        raise ValueError(f"t_end / dt_out = {t_end:g} s / {dt_out:g} s gives {n:.3g} output "
+                         f"samples of {n_signals} signals, about {size / 2**30:.3g} GiB, "
+                         f"above the {MAX_RESULT_BYTES / 2**30:g} GiB a run may allocate: "
+                         "raise dt_out or shorten t_end")
+    return int(round(t_end / dt_out)) + 1
+
+
+def refuse_steps(needed: float, why: str, t_end: float, max_steps: int, advice: str) -> None:
+    if needed > max_steps:
+        raise ValueError(f"{why} at least {needed:.3g} steps for t_end = {t_end:g} s, more "
+                         f"than max_steps = {max_steps}: {advice}")
+
+
+def check_work(system: str, prm: Params, t_end: float, n_out: int, n_bps: int, method: str,
+                dt: float | None, max_step: float, max_steps: int, explicit: bool) -> None:
+    """Refuse up front a run its integrator cannot finish within max_steps, or whose fixed
+    RK4 step is beyond the stability limit of the loop linearised at rest.
+
+    The linearised loop's fastest mode fixes the largest stable step of an explicit method
+    (e.g. the printed Vt puts it at 8e10 rad/s). The check is at rest only: it is necessary,
+    not sufficient (the loop is stiffer where the actuator saturates or the wheel lands).
+    """
+
+    if method == "rk4":
+        refuse_steps(t_end / dt + n_bps, f"rk4 with dt = {dt:g} s needs", t_end, max_steps,
+                      "raise dt or max_steps, or shorten t_end")
+    else:
+        refuse_steps(t_end / max_step, f"max_step = {max_step:g} s needs", t_end, max_steps,
+                      "raise max_step or max_steps, or shorten t_end")
+    if not explicit:
+        return
+    lam = float(np.max(np.abs(closed_loop_eigenvalues(system, prm))))
+    limit = STABILITY[method]
+    if method == "rk4":
+        if lam * dt > limit:
+            raise ValueError(f"rk4 with dt = {dt:g} s is unstable: the loop's fastest mode "
+                             f"(linearised at rest) is {lam:.3g} rad/s, so dt must be < "
+                             f"{limit / lam:.3g} s")
+        return
+    cause = (" (a mode this fast usually means an unphysical Vt or design gains: errata E1, "
+             "E14)" if lam > UNPHYSICAL_MODE else "")
+    refuse_steps(t_end * lam / limit, f"the loop's fastest mode is {lam:.3g} rad/s{cause}, "
+                  "so an explicit integrator needs", t_end, max_steps,
+                  "raise max_steps or shorten t_end")
+
+
+def initial_state(sysm, prm: Params, x0: Any, xlim: np.ndarray) -> np.ndarray:
+    x_init = sysm.initial_state(prm)
+    if x0 is None:
+        return x_init
+    if not isinstance(x0, Mapping):
+        raise TypeError("x0 must be a dict {state name: value} (states of "
+                        f"{sysm.name}: {', '.join(sysm.state_names)}; got {shown(x0)})")
+    for name, value in x0.items():
+        if not isinstance(name, str) or name not in sysm.state_names:
+            raise ValueError(f"x0: unknown state {name!r} of {sysm.name}; states are "
+                             f"{', '.join(sysm.state_names)}")
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise TypeError(f"x0: {name} must be a number (got {shown(value)})")
+        i = sysm.state_names.index(name)
+        if not math.isfinite(float(value)):
+            raise ValueError(f"x0: {name} must be finite (got {value!r})")
+        if not abs(float(value)) <= xlim[i]:  # the state a run stops at as diverged
+            raise ValueError(f"x0: {name} = {float(value):g} is beyond {xlim[i]:g}, the "
+                             "value at which a run counts as diverged")
+        x_init[i] = float(value)
+    return x_init
+
+
+def road_end_note(rd: Road, t_end: float) -> float | None:
+    """A table road that ends before t_end holds its last value after it: warn, and return
+    the time it ends (kept in ``Result.diagnostics["road_held_after_s"]``)."""
+    import warnings
+
+    try:
+        rd.check_t_end(t_end)
+    except ValueError as exc:
+        warnings.warn(str(exc), RuntimeWarning, stacklevel=3)
+        return float(rd.end_time())
+    return None

@@ -1,0 +1,238 @@
+"""The controller arena (``suspensionlab.compare``): every controller on the same plant, the
+same roads and the same scores.
+
+:func:`compare` runs each controller on each road (seeded roads once per seed) under each
+valve-current budget and returns one row per run: the scores of :mod:`suspensionlab.scores`
+and the run's status. :func:`league` folds the seeds into mean and spread.
+
+Budgets (the fairness rule): every controller makes its force through the same servovalve and
+piston, and runs once with the valve current unlimited (``"ideal"``, as in the paper) and once
+limited to the current that opens the spool as far as a real valve of this actuator's size
+opens at its rated current (:func:`rated_current_mA`, ``"rated"``). A run that diverges, or
+that the engine refuses up front, is a row with its status, not a crash.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...api import simulate
+from ...infra.parallel import connect, process_pool
+from ...model.params import Params
+from ...model.valve import rated_current_mA
+from ...presets import resolve_params
+from ...road.events import parse_road_spec
+from ...scoring.scores import SCORE_KEYS, empty_scores, scores
+from ...sim.results import SimulationError
+from ...sim.systems import SYSTEMS
+from ...vehicle.params import resolve_fullcar_params
+from ...vehicle.simulate import SYSTEM_NAMES
+from .full import parse_full_spec, run_full_job
+
+BUDGETS = ("ideal", "rated")
+#: the league anyone can run in under a minute (README)
+DEFAULT_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lk", "nac", "annc")
+DEFAULT_ROADS = ("case1", "case2", "case3", "case4", "bump:0.05x2.5@20", "iso:C@20:len=100")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the arena."""
+
+    controller: str
+    road: str
+    seed: int
+    budget: str
+    t_end: float
+    vehicle: str = "quarter"  # or "full": the full car (suspensionlab.vehicle.arena)
+
+
+#: the vehicles of the arena ("quarter" is the default)
+VEHICLES = ("quarter", "full")
+
+
+def _names(value: Sequence[str] | str, what: str) -> list[str]:
+    if isinstance(value, str):
+        value = value.split(",")
+    out = [str(v).strip() for v in value]
+    if not out or any(not v for v in out):
+        raise ValueError(f"{what}: give a non-empty, comma-separated list (got {value!r})")
+    twice = sorted({v for v in out if out.count(v) > 1})
+    if twice:
+        raise ValueError(f"{what}: {', '.join(twice)} given twice")
+    return out
+
+
+def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: int = 1,
+         budgets: Sequence[str] | str = BUDGETS, t_end: float | None = None,
+         vehicle: str = "quarter") -> list[Job]:
+    """Every run of a league, validated before any work: an unknown controller, a malformed
+    road spec, a bad seed count or budget is refused with one line naming the culprit.
+    ``vehicle="full"``: the full car's systems and road specs (``:wheels=``,
+    :mod:`suspensionlab.studies.compare.full`)."""
+    if vehicle not in VEHICLES:
+        raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
+    systems, parse = (SYSTEM_NAMES, parse_full_spec) if vehicle == "full" else (SYSTEMS,
+                                                                                parse_road_spec)
+    ctrls = [c.lower() for c in _names(controllers, "controllers")]
+    bad = [c for c in ctrls if c not in systems]
+    if bad:
+        raise ValueError(f"unknown controller {bad[0]!r}; choose from "
+                         f"{', '.join(sorted(systems))}")
+    texts = _names(roads, "roads")
+    specs = [parse(r) for r in texts]
+    if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or \
+            not 1 <= seeds <= 1000:
+        raise ValueError(f"seeds must be a whole number from 1 to 1000 (got {seeds!r})")
+    bud = _names(budgets, "budgets")
+    for b in bud:
+        if b not in BUDGETS:
+            raise ValueError(f"unknown budget {b!r}; choose from {', '.join(BUDGETS)}")
+    if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, (int, float))
+                              or not 0 < t_end <= 600):
+        raise ValueError(f"t_end must be a number of seconds in (0, 600] (got {t_end!r})")
+    jobs = []
+    for text, sp in zip(texts, specs):
+        end = sp.default_t_end() if t_end is None else float(t_end)
+        if end > 600:
+            raise ValueError(f"road {sp.text!r} lasts {end:g} s; the arena runs at most 600 s "
+                             "per road (shorten it with :len=)")
+        own = sp.kwargs.get("seed", 0) if sp.seed_given else None
+        for s in range(int(seeds) if sp.seeded and own is None else 1):
+            for c in ctrls:
+                for b in bud:
+                    jobs.append(Job(c, sp.text if vehicle == "quarter" else text.strip(),
+                                    s if own is None else own, b, float(end), vehicle))
+    if len(jobs) > 100_000:
+        raise ValueError(f"the league has {len(jobs)} runs; at most 100000")
+    return jobs
+
+
+def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
+    """One arena run: a row with the job, its status and its scores."""
+
+    if job.vehicle == "full":
+
+        return run_full_job(job, params)
+    prm = params or Params()
+    # the budget owns the current limit: "ideal" is unlimited whatever params say
+    prm = prm.replace(u_max_mA=rated_current_mA(prm) if job.budget == "rated" else None)
+    row: dict[str, Any] = {"controller": job.controller, "road": job.road, "seed": job.seed,
+                           "budget": job.budget, "t_end_s": job.t_end, "status": "ok",
+                           "detail": ""}
+    road = parse_road_spec(job.road).build(job.seed)
+    try:
+        res = simulate(job.controller, road=road, t_end=job.t_end, params=prm, dt_out=1e-3)
+    except SimulationError as exc:
+        row.update(status="diverged", detail=str(exc)[:300], **empty_scores())
+        return row
+    except ValueError as exc:  # refused up front (e.g. a step the explicit engine cannot take)
+        row.update(status="refused", detail=str(exc)[:300], **empty_scores())
+        return row
+    row.update(scores(res))
+    return row
+
+
+def _run(args: tuple[Job, Params | None]) -> dict[str, Any]:
+    return run_job(*args)
+
+
+def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
+            roads: Sequence[str] | str = DEFAULT_ROADS, seeds: int = 1,
+            budgets: Sequence[str] | str = BUDGETS, params: Params | dict | None = None,
+            t_end: float | None = None, workers: int = 2, scheduler: str | None = None,
+            progress: Callable[[int, int], None] | None = None, vehicle: str = "quarter"):
+    """Run the arena and return one row per run as a pandas DataFrame.
+
+    Parameters
+    ----------
+    controllers : list of str or comma-separated str
+        Systems of :data:`suspensionlab.systems.SYSTEMS` (``"passive"`` included).
+    roads : list of str or comma-separated str
+        Road specs of :func:`suspensionlab.events.parse_road_spec` (``case2``, ``iso:C@20``,
+        ``bump:0.05x2.5@20``, ...).
+    seeds : int
+        Seeds 0 .. seeds-1 of every seeded road (ISO 8608) without its own ``:seed=``.
+    budgets : {"ideal", "rated"} or both
+        Valve current unlimited, or limited to :func:`rated_current_mA`.
+    params : Params or dict of overrides, optional
+    t_end : float, optional
+        Run length, s; default 3 s for the paper's Cases, length / speed for ISO roads, the
+        input's end + 2 s for events.
+    workers : int
+        Local processes (1: run in this process).
+    scheduler : str, optional
+        Address of a trusted Dask scheduler to run on instead.
+    progress : callable(done, total), optional
+    vehicle : {"quarter", "full"}
+        The full car: its systems (``skyhook_modal`` too), road specs with ``:wheels=``,
+        :class:`~suspensionlab.vehicle.params.FullCarParams` (a quarter-car Params is every
+        corner) and :func:`suspensionlab.vehicle.comfort.vehicle_scores`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        controller, road, seed, budget, t_end_s, status, detail and the scores
+        (:data:`suspensionlab.scores.SCORE_KEYS`), in the order of the plan.
+
+    Examples
+    --------
+    >>> from suspensionlab import compare
+    >>> df = compare(["passive", "skyhook"], ["case1"], budgets="ideal", workers=1)
+    >>> list(df.controller), bool((df.status == "ok").all())
+    (['passive', 'skyhook'], True)
+    """
+    import pandas as pd
+
+
+    if vehicle == "full":
+
+        prm = resolve_fullcar_params(params)
+    else:
+        prm = resolve_params(params)
+    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
+    rows: list[dict[str, Any] | None] = [None] * len(jobs)
+    done = 0
+
+    def finished(i: int, row: dict[str, Any]) -> None:
+        nonlocal done
+        rows[i] = row
+        done += 1
+        if progress:
+            progress(done, len(jobs))
+
+    if scheduler is not None:
+        from dask.distributed import as_completed
+
+
+        client = connect(scheduler)
+        try:
+            futs = {client.submit(run_job, j, prm, pure=False): i for i, j in enumerate(jobs)}
+            for fut in as_completed(futs, loop=client.loop):
+                finished(futs[fut], fut.result())
+        finally:
+            client.close()
+    elif workers == 1 or len(jobs) == 1:
+        for i, j in enumerate(jobs):
+            finished(i, run_job(j, prm))
+    else:
+        from concurrent.futures import as_completed as completed
+
+
+        with process_pool(workers) as ex:
+            futs = {ex.submit(_run, (j, prm)): i for i, j in enumerate(jobs)}
+            for fut in completed(futs):
+                finished(futs[fut], fut.result())
+    df = pd.DataFrame(rows)
+    for k in SCORE_KEYS:
+        if k not in df:
+            df[k] = np.nan
+    return df
+
+

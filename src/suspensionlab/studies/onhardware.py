@@ -1,0 +1,174 @@
+"""The NAC on hardware: the shipped presets beside the paper-gain NAC and the best baseline,
+in the ECU loop, on the paper's Cases and an ISO 8608 road, and the targets of the hardware
+preset as verdicts (docs/hardware.md).
+
+The targets (issue "A NAC that real hardware can run"), each checked at the preset's own
+loop (:meth:`suspensionlab.hardware.Hardware.ecu` at 1 kHz: one sample of delay, the rated
+current, realistic noise, 12-bit converters, the Kalman estimator):
+
+- ``H-no-lc``: no limit cycle (:func:`suspensionlab.metrics.detect_limit_cycle` with the
+  threshold :func:`suspensionlab.discrete.limit_cycle_threshold_mA`, 5 % of the rating) on
+  Cases 1-4;
+- ``H-current``: peak commanded valve current, over every sample, within the rating on
+  Cases 1-4 (the applied current is clipped at the rating by the driver, so it cannot fail);
+- ``H-C3-travel``, ``H-C4-travel``: the paper's travel claims, min ST > ST_C on Case 3 and
+  max ST < ST_E on Case 4;
+- ``H-iso-comfort``: on ISO 8608 class C at 20 m/s, Wk r.m.s. at least 20 % below the
+  passive suspension's, without a worse r.m.s. tire load.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+
+from .. import presets
+from ..hardware import Hardware
+from ..infra.parallel import process_pool
+from ..model.params import Params
+from ..road.events import parse_road_spec
+from ..scoring.scores import SCORE_KEYS, empty_scores, scores
+from ..sim.results import SimulationError
+from ..sim.sampled import simulate_sampled
+
+#: The roads of the comparison: the paper's Cases and one ISO road (seed 0).
+ROADS = ("case1", "case2", "case3", "case4", "iso:C@20:len=100")
+ISO_ROAD = "iso:C@20:len=100"
+#: The sample rates the preset is shown at.
+RATES_HZ = (500.0, 1000.0, 2000.0)
+COMFORT_TARGET = 0.8  # Wk r.m.s. at most 80 % of the passive's
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A controller in the comparison: its label, system and design parameters."""
+
+    label: str
+    system: str
+    params: Params
+
+
+def default_entries() -> list[Entry]:
+    """The hardware preset, the paper-gain NAC and the 1 kHz LQR baseline, and passive."""
+
+    out = [Entry("passive", "passive", Params())]
+    names = presets.names()
+    if "hardware-1kHz" in names:
+        out.append(Entry("NAC hardware-1kHz", "nac", presets.load("hardware-1kHz")))
+    out.append(Entry("NAC paper gains", "nac", Params()))
+    if "lqr-1kHz" in names:
+        out.append(Entry("LQR lqr-1kHz", "lqr", presets.load("lqr-1kHz")))
+    out.append(Entry("LQR arena weights", "lqr", Params()))
+    return out
+
+
+def _t_end(spec: str) -> float:
+
+    return parse_road_spec(spec).default_t_end()
+
+
+def run_one(entry: Entry, road: str, hardware: Hardware, seed: int = 0) -> dict[str, Any]:
+    """One run in the loop: a row with the entry, road, status, scores and loop verdicts."""
+
+    row: dict[str, Any] = {"entry": entry.label, "system": entry.system, "road": road,
+                           "rate_hz": float(hardware.rate_hz), "status": "ok", "detail": ""}
+    rd = parse_road_spec(road).build(seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is in the row
+            res = simulate_sampled(entry.system, road=rd, t_end=_t_end(road),
+                                   params=entry.params, hardware=hardware, seed=seed)
+    except SimulationError as exc:
+        row.update(status="diverged", detail=str(exc)[:200], limit_cycle=math.nan,
+                   lc_assessed=False, lc_rms_mA=math.nan, lc_threshold_mA=math.nan,
+                   u_peak_sampled_mA=math.nan, u_cmd_peak_mA=math.nan, st_min=math.nan,
+                   st_max=math.nan, **empty_scores())
+        return row
+    lc = res.limit_cycle if entry.system != "passive" else None
+    row.update(scores(res))
+    # the limit-cycle test needs a quiet road after the input: on an ISO road it is not made
+    assessed = lc is not None and lc.assessed
+    row.update(limit_cycle=bool(lc) if assessed else (False if lc is None else math.nan),
+               lc_assessed=assessed, lc_rms_mA=lc.rms_late_mA if assessed else math.nan,
+               lc_threshold_mA=lc.threshold_mA if lc is not None else math.nan,
+               u_peak_sampled_mA=res.diagnostics["u_peak_sampled_mA"],
+               u_cmd_peak_mA=res.diagnostics["u_cmd_peak_mA"],
+               st_min=float(res["ST"].min()), st_max=float(res["ST"].max()))
+    return row
+
+
+def _job(args):
+    return run_one(*args)
+
+
+def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS,
+            rates_hz: Sequence[float] = (1000.0,), workers: int = 2) -> pd.DataFrame:
+    """Every entry on every road at every rate, each in :meth:`Hardware.ecu` at that rate."""
+
+    entries = list(entries or default_entries())
+    jobs = [(e, r, Hardware.ecu(rate, params=e.params), 0)
+            for rate in rates_hz for e in entries for r in roads]
+    if workers <= 1:
+        rows = [_job(j) for j in jobs]
+    else:
+        with process_pool(workers) as ex:
+            rows = list(ex.map(_job, jobs))
+    df = pd.DataFrame(rows)
+    pas = df[df.system == "passive"].set_index(["road", "rate_hz"])
+    for key in ("aw_rms", "tire_load_rms"):
+        ref = [pas.loc[(r, f), key] if (r, f) in pas.index else math.nan
+               for r, f in zip(df.road, df.rate_hz)]
+        df[f"{key}_vs_passive"] = df[key].to_numpy() / pd.Series(ref).to_numpy()
+    return df
+
+
+def targets(df: pd.DataFrame, label: str = "NAC hardware-1kHz",
+            rate_hz: float = 1000.0) -> list[dict[str, Any]]:
+    """The verdicts of the module docstring for ``label`` at ``rate_hz``; each a dict with
+    id, claim, measured, holds."""
+    d = df[(df.entry == label) & (df.rate_hz == rate_hz)].set_index("road")
+    if d.empty:
+        raise ValueError(f"no runs of {label!r} at {rate_hz:g} Hz")
+    prm = Params()
+    cases = [f"case{i}" for i in range(1, 5)]
+    ok = all(d.loc[c, "status"] == "ok" for c in cases)
+    lim = Hardware.ecu(rate_hz).u_max_mA
+    out = []
+
+    def add(cid, claim, measured, holds):
+        out.append({"id": cid, "claim": claim, "measured": measured, "holds": bool(holds)})
+
+    lcs = [c for c in cases if bool(d.loc[c, "limit_cycle"])]
+    rms = ", ".join(f"{d.loc[c, 'lc_rms_mA']:.2g}" for c in cases)
+    thr = d.loc["case1", "lc_threshold_mA"] if "lc_threshold_mA" in d else math.nan
+    add("H-no-lc", "no limit cycle on Cases 1-4",
+        "diverged" if not ok else (
+            f"limit cycle on {', '.join(lcs)} (current r.m.s. after the road {rms} mA; "
+            f"threshold {thr:.3g} mA)" if lcs else
+            f"none (current r.m.s. after the road {rms} mA; threshold {thr:.3g} mA)"),
+        ok and not lcs)
+    # what the controller asks for: the driver clips the applied current at the rating
+    peaks = [d.loc[c, "u_cmd_peak_mA"] for c in cases]
+    add("H-current", f"peak commanded current within the rating ({lim:.3g} mA) on Cases 1-4",
+        ", ".join(f"{v:.3g}" for v in peaks) + " mA",
+        ok and all(v <= lim * (1 + 1e-9) for v in peaks))
+    add("H-C3-travel", "Case 3: min ST > ST_C = -0.06 m (the paper's travel claim)",
+        f"min ST {d.loc['case3', 'st_min']:.4f} m", d.loc["case3", "st_min"] > prm.ST_C)
+    add("H-C4-travel", "Case 4: max ST < ST_E = 0.08 m (the paper's travel claim)",
+        f"max ST {d.loc['case4', 'st_max']:.4f} m", d.loc["case4", "st_max"] < prm.ST_E)
+    aw = d.loc[ISO_ROAD, "aw_rms_vs_passive"]
+    tl = d.loc[ISO_ROAD, "tire_load_rms_vs_passive"]
+    add("H-iso-comfort", "ISO C at 20 m/s: Wk r.m.s. <= 0.8 x passive, tire load <= passive",
+        f"Wk r.m.s. {aw:.3f} x passive, r.m.s. tire load {tl:.3f} x passive",
+        aw <= COMFORT_TARGET and tl <= 1.0)
+    return out
+
+
+COLUMNS = ("entry", "road", "rate_hz", "status", *SCORE_KEYS, "limit_cycle", "lc_assessed",
+           "u_peak_sampled_mA", "u_cmd_peak_mA", "aw_rms_vs_passive",
+           "tire_load_rms_vs_passive")

@@ -1,0 +1,438 @@
+"""The TOML spec of ``suspensionlab tune`` (docs/tune.md is the reference).
+
+::
+
+    [study]
+    name = "nac-1kHz"          # letters, digits, . _ -
+    controller = "nac"         # any of suspensionlab.controllers.CONTROLLERS
+    trials = 400               # finished trials wanted (a rerun continues up to this)
+    sampler = "nsga2"          # or "tpe"
+    population = 40            # NSGA-II population (nsga2 only; default 50)
+    seed = 0
+
+    [parameters.c1]            # one table per tuned Params field
+    low = 1.0
+    high = 400.0
+    log = true
+
+    [roads]
+    specs = ["case1", "case3", "iso:C@20:len=100"]   # suspensionlab.events road specs
+    seeds = [0, 1]             # ISO roads run once per seed; the others with seeds[0]
+    no_liftoff = ["case1", "case3"]                   # default: case1, case3, case4 given
+    [roads.t_end]              # s, per road; default the arena's (3 s, length / speed, ...)
+    case1 = 3.0
+
+    [hardware]                 # suspensionlab.hardware.Hardware fields
+    profile = "ecu"            # optional: start from Hardware.ecu(rate_hz)
+    rate_hz = 1000.0
+    u_max_mA = "rated"         # or a number, or "unlimited"
+
+    [objectives]
+    keys = ["aw_rms", "tire_load_rms", "travel_use"]   # arena score keys
+    roads = ["iso:C@20:len=100"]                       # default: the ISO roads
+
+    [constraints]              # every one on by default
+    current = true             # peak sampled current <= current_limit_mA
+    current_limit_mA = "rated" # or a number
+    current_of = "applied"     # the current the valve received, or "commanded" (before the
+                               # hardware's limit: with u_max_mA = the rating, "applied" is
+                               # always met, "commanded" keeps the controller off the limit)
+    pl = true                  # max |PL| / Ps < 1
+    travel = true              # travel use < 1 (inside ST_C and ST_E)
+    liftoff = true             # no time in the air on roads.no_liftoff
+    limit_cycle = true         # metrics.detect_limit_cycle on the valve current
+
+Every value is checked before any work starts (the size of the work too: at most
+:data:`MAX_SIMULATED_S` simulated seconds and :data:`MAX_SAMPLES` controller samples); an
+error is one line naming the key
+(``spec.parameters.c1.low: must be > 0 for a log range``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from ...controllers import CONTROLLERS
+from ...hardware import PROFILES, Hardware
+from ...infra.checks import SpecError, did_you_mean, show, show_path
+from ...model.params import ParameterError, Params, read_toml
+from ...model.valve import rated_current_mA
+from ...road.events import parse_road_spec
+from ...scoring.scores import SCORE_KEYS
+
+#: Trials one study may ask for.
+MAX_TRIALS = 100_000
+#: Simulated seconds per study (trials x roads x seeds x t_end): about 10 core-days at 1 kHz.
+MAX_SIMULATED_S = 2e7
+#: Controller samples per study (simulated seconds x rate_hz): about 40 us each at 1 kHz
+#: with the plant's integration between samples, so about 10 core-days too.
+MAX_SAMPLES = 2e10
+#: Longest run of one road, s (as the arena).
+MAX_T_END = 600.0
+#: Shortest run, s: the MTVV of the scores is a 1-s running r.m.s. (ISO 2631-1, 6.3.3).
+MIN_T_END = 1.0
+DEFAULT_OBJECTIVES = ("aw_rms", "tire_load_rms", "travel_use")
+#: Scores taken relative to the passive suspension on the same road and seed (the others are
+#: zero for the passive car: current, pressure, power, time in the air; they stay absolute).
+RATIO_KEYS = ("aw_rms", "vdv", "mtvv", "crest_factor", "rms_accel", "tire_load_rms",
+              "st_peak", "st_rms", "travel_use")
+CONSTRAINTS = ("current", "pl", "travel", "liftoff", "limit_cycle")
+#: The roads on which the paper claims zero liftoff (Cases 1, 3 and 4).
+LIFTOFF_CASES = ("case1", "case3", "case4")
+#: The only Params field a spec may not tune: the valve current limit is [hardware] u_max_mA.
+NOT_TUNABLE = ("u_max_mA",)
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class StudySection(_Strict):
+    name: str = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+    controller: str
+    trials: int = Field(ge=1, le=MAX_TRIALS)
+    sampler: Literal["nsga2", "tpe"] = "nsga2"
+    population: int | None = Field(None, ge=2, le=10_000)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+
+
+class ParamRange(_Strict):
+    low: float
+    high: float
+    log: bool = False
+
+
+class RoadsSection(_Strict):
+    specs: list[str] = Field(min_length=1, max_length=50)
+    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1, max_length=100)
+    t_end: dict[str, float] = Field(default_factory=dict)
+    no_liftoff: list[str] | None = None
+
+
+class ObjectivesSection(_Strict):
+    keys: list[str] = Field(default_factory=lambda: list(DEFAULT_OBJECTIVES), min_length=1,
+                            max_length=len(SCORE_KEYS))
+    roads: list[str] | None = None
+
+
+class ConstraintsSection(_Strict):
+    current: bool = True
+    current_limit_mA: float | Literal["rated"] = "rated"
+    current_of: Literal["applied", "commanded"] = "applied"
+    pl: bool = True
+    travel: bool = True
+    liftoff: bool = True
+    limit_cycle: bool = True
+
+
+class TuneSpec(_Strict):
+    """A validated tuning spec (module docstring); build it with :func:`load_spec`."""
+
+    study: StudySection
+    parameters: dict[str, ParamRange] = Field(min_length=1, max_length=60)
+    roads: RoadsSection
+    hardware: dict[str, Any] = Field(default_factory=dict)
+    objectives: ObjectivesSection = Field(default_factory=ObjectivesSection)
+    constraints: ConstraintsSection = Field(default_factory=ConstraintsSection)
+
+    # --- derived (filled by check_spec; not part of the spec's identity) -----------------
+    @property
+    def objective_keys(self) -> list[str]:
+        return list(self.objectives.keys)
+
+    @property
+    def objective_roads(self) -> list[str]:
+        if self.objectives.roads is not None:
+            return list(self.objectives.roads)
+        iso = [r for r in self.roads.specs if _parse(r).kind == "iso"]
+        return iso or list(self.roads.specs)
+
+    @property
+    def no_liftoff_roads(self) -> list[str]:
+        if self.roads.no_liftoff is not None:
+            return list(self.roads.no_liftoff)
+        cases = {_parse(r).text.lower(): r for r in self.roads.specs}
+        return [cases[c] for c in LIFTOFF_CASES if c in cases]
+
+    @property
+    def constraint_names(self) -> list[str]:
+        """The constraints in force, in order; "diverged" is always one."""
+        c = self.constraints
+        return [n for n in CONSTRAINTS if getattr(c, n)] + ["diverged"]
+
+    def t_end(self, road: str) -> float:
+        """The run length of ``road``, s."""
+
+        return float(self.roads.t_end.get(road, _parse(road).default_t_end()))
+
+    def runs(self) -> list[tuple[str, int]]:
+        """Every (road, seed) a trial runs: seeded roads once per seed, the others with the
+        first seed (which also seeds their sensor noise)."""
+        out = []
+        for r in self.roads.specs:
+            sp = _parse(r)
+            seeds = self.roads.seeds if sp.seeded and not sp.seed_given else self.roads.seeds[:1]
+            out += [(r, s) for s in seeds]
+        return out
+
+    def canonical(self) -> str:
+        """The spec as canonical JSON."""
+        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+
+    def identity(self) -> dict[str, Any]:
+        """What a study in a directory must share with a spec that resumes it: everything
+        but ``study.trials`` (raise it to continue a finished study)."""
+        doc = self.model_dump(mode="json")
+        del doc["study"]["trials"]
+        return doc
+
+    def digest(self) -> str:
+        """SHA-256 (hex) of :meth:`identity`."""
+        text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _parse(road: str):
+
+    return parse_road_spec(road)
+
+
+# --- the checks pydantic cannot express -------------------------------------------------------
+
+def _tunable(name: str) -> bool:
+    f = Params.model_fields.get(name)
+    return f is not None and f.annotation in (float, float | None) and name not in NOT_TUNABLE
+
+
+def _check_parameters(spec: TuneSpec) -> None:
+
+    fixed = CONTROLLERS[spec.study.controller].fixed
+    for name, r in spec.parameters.items():
+        where = f"parameters.{name}"
+        if name not in Params.model_fields:
+            hint = did_you_mean(name, Params.model_fields)
+            raise SpecError(f"{where}: unknown parameter{hint}; see `suspensionlab params`")
+        if not _tunable(name):
+            why = ("the valve current limit is set by [hardware] u_max_mA"
+                   if name in NOT_TUNABLE else "not a numeric parameter")
+            raise SpecError(f"{where}: cannot be tuned ({why})")
+        if name in fixed:
+            raise SpecError(f"{where}: the controller {spec.study.controller!r} fixes it at "
+                            f"{fixed[name]!r}; tuning it would change nothing")
+        if r.log and not r.low > 0:
+            raise SpecError(f"{where}.low: must be > 0 for a log range (got {r.low!r})")
+        if not r.low < r.high:
+            raise SpecError(f"{where}.high: must be > low ({r.low!r}) (got {r.high!r})")
+        if not math.isfinite(r.high - r.low):
+            raise SpecError(f"{where}: high - low overflows ({r.low!r} .. {r.high!r})")
+        for end in ("low", "high"):
+            try:
+                Params().replace(**{name: getattr(r, end)})
+            except ParameterError as exc:
+                raise SpecError(f"{where}.{end}: not a valid {name} ({exc})") from None
+
+
+def _check_roads(spec: TuneSpec) -> None:
+    rs = spec.roads
+    given = set()
+    for i, text in enumerate(rs.specs):
+        try:
+            sp = _parse(text)
+        except ValueError as exc:
+            raise SpecError(f"roads.specs[{i}]: {exc}") from None
+        if sp.text in given:
+            raise SpecError(f"roads.specs[{i}]: {sp.text!r} given twice")
+        given.add(sp.text)
+    if any(s < 0 for s in rs.seeds):
+        raise SpecError(f"roads.seeds: seeds must be >= 0 (got {rs.seeds})")
+    if len(set(rs.seeds)) != len(rs.seeds):
+        raise SpecError(f"roads.seeds: a seed repeats (got {rs.seeds}); each run would be "
+                        "done twice")
+    for road, t in rs.t_end.items():
+        if road not in rs.specs:
+            raise SpecError(f"roads.t_end.{road}: not one of roads.specs ({', '.join(rs.specs)})")
+        if not MIN_T_END <= t <= MAX_T_END:
+            raise SpecError(f"roads.t_end.{road}: must be in [{MIN_T_END:g}, {MAX_T_END:g}] s "
+                            f"(got {t!r}; the scores' MTVV is a 1-s running r.m.s.)")
+    for road in rs.specs:
+        t = spec.t_end(road)
+        sp = _parse(road)
+        if sp.kind == "iso" and t > sp.input_end + 1e-9:
+            raise SpecError(f"roads.t_end.{road}: {t:g} s runs past the end of the road "
+                            f"({sp.input_end:g} s, length / speed): lengthen it with :len= "
+                            "or shorten t_end")
+        if not MIN_T_END <= t <= MAX_T_END:
+            raise SpecError(f"roads.t_end.{road}: the road lasts {t:g} s; give a t_end in "
+                            f"[{MIN_T_END:g}, {MAX_T_END:g}] s (or change the road's :len=)")
+    for name, lst in (("roads.no_liftoff", rs.no_liftoff),
+                      ("objectives.roads", spec.objectives.roads)):
+        if lst is None:
+            continue
+        for i, r in enumerate(lst):
+            if r not in rs.specs:
+                raise SpecError(f"{name}[{i}]: {r!r} is not one of roads.specs "
+                                f"({', '.join(rs.specs)})")
+        if len(set(lst)) != len(lst):
+            raise SpecError(f"{name}: a road repeats ({lst})")
+    if spec.objectives.roads is not None and not spec.objectives.roads:
+        raise SpecError("objectives.roads: give at least one road (or leave it out: the ISO "
+                        "roads)")
+
+
+def _check_objectives(spec: TuneSpec) -> None:
+    keys = spec.objectives.keys
+    for i, k in enumerate(keys):
+        if k not in SCORE_KEYS:
+            raise SpecError(f"objectives.keys[{i}]: unknown score {show(k)}; choose from "
+                            f"{', '.join(SCORE_KEYS)}")
+    if len(set(keys)) != len(keys):
+        raise SpecError(f"objectives.keys: a score repeats ({keys})")
+
+
+def _check_study(spec: TuneSpec) -> None:
+
+    s = spec.study
+    if s.controller not in CONTROLLERS:
+        raise SpecError(f"study.controller: unknown controller {show(s.controller)}; choose "
+                        f"from {', '.join(sorted(CONTROLLERS))}")
+    if s.population is not None and s.sampler != "nsga2":
+        raise SpecError("study.population: only the nsga2 sampler has a population "
+                        f"(sampler = {s.sampler!r})")
+
+
+def _check_size(spec: TuneSpec, rate_hz: float) -> None:
+    per_trial = sum(spec.t_end(r) for r, _ in spec.runs())
+    total = per_trial * spec.study.trials
+    if total > MAX_SIMULATED_S:
+        raise SpecError(f"study.trials: {spec.study.trials} trials x {per_trial:g} simulated s "
+                        f"each is {total:.3g} s, more than the {MAX_SIMULATED_S:.0e} s a study "
+                        "may take; lower trials or shorten the roads")
+    if total * rate_hz > MAX_SAMPLES:
+        raise SpecError(f"study.trials: {spec.study.trials} trials x {per_trial:g} simulated s "
+                        f"x {rate_hz:g} Hz is {total * rate_hz:.3g} controller samples, more "
+                        f"than the {MAX_SAMPLES:.0e} a study may take; lower trials, shorten "
+                        "the roads or lower hardware.rate_hz")
+
+
+def check_spec(spec: TuneSpec) -> None:
+    """Every check of a spec that pydantic's types do not make (raises SpecError)."""
+    _check_study(spec)
+    _check_parameters(spec)
+    _check_roads(spec)
+    _check_objectives(spec)
+    hw = hardware_for(spec, Params())  # the [hardware] table, built as the run will build it
+    _check_size(spec, float(hw.rate_hz))
+
+
+def _format(err: ValidationError) -> str:
+    e = err.errors(include_url=False)[0]
+    loc = ".".join(str(x) for x in e["loc"])
+    # pydantic names the branch of a union it tried ("float", "literal['rated']"): drop it
+    loc = re.sub(r"\.(float|int|str|bool|literal\[[^\]]*\]|function-[a-z\-]+\[[^\]]*\])",
+                 "", loc)
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif e["type"] == "missing":
+        msg = "required key missing"
+    elif "input" in e:
+        msg += f" (got {show(e['input'])})"
+    more = len(err.errors()) - 1
+    return f"{loc or '(spec)'}: {msg}" + (f" (and {more} more problem{'s' * (more > 1)})"
+                                          if more else "")
+
+
+def spec_from_dict(data: dict[str, Any]) -> TuneSpec:
+    """A validated TuneSpec from the TOML's dict; SpecError names the key (``spec.<key>``)."""
+    try:
+        spec = TuneSpec.model_validate(data)
+    except ValidationError as err:
+        raise SpecError(f"spec.{_format(err)}") from None
+    try:
+        check_spec(spec)
+    except SpecError as exc:
+        raise SpecError(f"spec.{exc}") from None
+    return spec
+
+
+def load_spec(path: str | Path) -> TuneSpec:
+    """Read and validate a tuning spec (TOML).
+
+    Raises
+    ------
+    SpecError
+        One line naming the file and the key, e.g.
+        ``tune.toml: spec.parameters.c1.low: must be > 0 for a log range (got 0.0)``.
+    """
+    path = Path(path)
+    data = read_toml(path, SpecError, "tuning spec")
+    try:
+        return spec_from_dict(data)
+    except SpecError as exc:
+        raise SpecError(f"{show_path(path)}: {exc}") from None
+
+
+_NONE_WORDS = ("none", "unlimited", "off")
+
+
+def hardware_for(spec: TuneSpec, prm: Params):
+    """The :class:`~suspensionlab.hardware.Hardware` of ``spec`` for parameters ``prm``
+    (``u_max_mA = "rated"`` is :func:`suspensionlab.arena.rated_current_mA` of ``prm``).
+
+    Raises SpecError naming ``hardware.<field>``."""
+    from pydantic import ValidationError
+
+
+    table = dict(spec.hardware)
+    profile = table.pop("profile", None)
+    base: dict[str, Any] = {}
+    if profile is not None:
+        try:
+            if profile == "ecu":
+                rate = table.get("rate_hz", 1000.0)
+                if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+                    raise SpecError(f"hardware.rate_hz: must be a number of Hz (got {rate!r})")
+                base = Hardware.ecu(float(rate), params=prm).model_dump()
+            elif isinstance(profile, str) and profile in PROFILES:
+                base = Hardware.profile(profile, params=prm).model_dump()
+            else:
+                raise SpecError(f"hardware.profile: must be 'ecu' (Hardware.ecu(rate_hz)) or "
+                                f"one of {', '.join(PROFILES)} (got {profile!r})")
+        except (ValidationError, ValueError, TypeError) as exc:
+            if isinstance(exc, SpecError):
+                raise
+            raise SpecError(f"hardware.rate_hz: {first_error(exc)}") from None
+    fields = getattr(Hardware, "model_fields", {})
+    for key, value in table.items():
+        if fields and key not in fields:
+            raise SpecError(f"hardware.{key}: unknown key; the Hardware fields are "
+                            f"{', '.join(fields)} (and profile)")
+        if isinstance(value, str) and value.lower() in _NONE_WORDS:
+            value = None
+        elif key == "u_max_mA" and value == "rated":
+            value = rated_current_mA(prm)
+        base[key] = value
+    try:
+        return Hardware(**base)
+    except ValidationError as exc:
+        e = exc.errors(include_url=False)[0]
+        loc = ".".join(str(x) for x in e["loc"])
+        raise SpecError(f"hardware.{loc}: {e['msg']} (got {show(e.get('input'))})") from None
+    except (ValueError, TypeError) as exc:
+        raise SpecError(f"hardware: {first_error(exc)}") from None
+
+
+def first_error(exc: Exception) -> str:
+    errs = getattr(exc, "errors", None)
+    if callable(errs):
+        with contextlib.suppress(Exception):
+            return str(errs(include_url=False)[0]["msg"])
+    return " ".join(str(exc).split())[:300]
