@@ -10,7 +10,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 @pytest.fixture(scope="session")
 def cases():
-    from suspensionlab.sim.simulate import simulate
+    from suspensionlab import simulate
 
     out = {}
     for system in ("passive", "nac", "annc"):

@@ -73,7 +73,7 @@ def test_every_claim_has_a_row(claims):
 ])
 def test_verdicts_do_not_depend_on_assumed_parameters(claims, extra):
     """The assumed parameters (not in the paper) must not drive a conclusion."""
-    from suspensionlab.sim.simulate import simulate
+    from suspensionlab import simulate
 
     runs = {(s, c): simulate(s, case=c, params=extra) for s in ("nac", "annc", "passive")
             for c in (1, 2, 3, 4)}
@@ -161,7 +161,7 @@ def test_paper_case2_intervals_are_the_printed_ones():
 
 @pytest.fixture(scope="module")
 def linear_cases():
-    from suspensionlab.sim.simulate import simulate
+    from suspensionlab import simulate
 
     return {(s, c): simulate(s, case=c, params={"tire_contact": "linear"})
             for s in ("nac", "annc", "passive") for c in (1, 2, 3, 4)}

@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from suspensionlab.scoring.metrics import METRIC_KEYS
-from suspensionlab.sim.simulate import simulate
+from suspensionlab import simulate
 
 runner = CliRunner()
 

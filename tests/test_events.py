@@ -200,7 +200,7 @@ def test_bump_spec_round_trip(h, length, speed):
 
 def test_events_run_through_the_engine():
     # the bump built from sine rows gives the passive car the same ride as Case 2's bump
-    from suspensionlab.sim.simulate import simulate
+    from suspensionlab import simulate
 
     a = simulate("passive", road=ev.bump(0.05, 2.5, 20.0), t_end=1.5)
     b = simulate("passive", case=2, t_end=1.5)

@@ -13,7 +13,7 @@ from suspensionlab.studies.paper.claims import evaluate_claims
 from suspensionlab.studies.paper.experiments import SWEEP_AMPLITUDE
 from suspensionlab.model.params import Params
 from suspensionlab.apps.report import SCHEMA_PATH, write_report
-from suspensionlab.sim.simulate import simulate
+from suspensionlab import simulate
 
 FIGS = [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]
 

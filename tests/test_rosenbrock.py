@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from suspensionlab import SimulationError, simulate, simulate_batch
 
 from suspensionlab.numerics import rosenbrock
-from suspensionlab.numerics.engine import _P, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
+from suspensionlab.numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
 from suspensionlab.model.params import Params
 
 ROAD = (np.zeros((0, 4)), np.zeros((0, 5)), np.zeros(0), np.zeros((4, 0)))
@@ -73,7 +73,7 @@ def test_third_order_with_any_w(jidx):
     t_out = np.array([0.0, 2.0])
     ref = DP5(np.array([1.0, 0.0]), SMOOTH, ROAD, t_out, NOBP, 1e-13,
                                   np.full(2, 1e-15), np.full(2, 1e300), 1e-3, 1e-14, 10**8,
-                                  _P, 1)[0][-1]
+                                  DP5_TABLEAU, 1)[0][-1]
     errs = []
     hs = [0.1, 0.05, 0.025, 0.0125]
     for h in hs:
@@ -94,7 +94,7 @@ def test_stiff_problem_with_known_solution():
     assert status == OK
     assert np.max(np.abs(X[:, 0] - np.sin(t_out))) < 1e-5
     Xd, sd, *_, dstats = DP5(np.zeros(1), p, ROAD, t_out, NOBP, 1e-6, np.array([1e-6]),
-                                np.full(1, 1e300), 1.0, 1e-12, 10**8, _P, 1)
+                                np.full(1, 1e300), 1.0, 1e-12, 10**8, DP5_TABLEAU, 1)
     assert sd == OK and np.max(np.abs(Xd[:, 0] - np.sin(t_out))) < 1e-5
     assert dstats[0] > 1000 * stats[0], (dstats[0], stats[0])
 
@@ -127,7 +127,7 @@ def test_van_der_pol_stiff():
     assert np.max(np.abs(X[:, 0] - ref[:, 0])) < 1e-4
     assert np.max(np.abs(X[-1] - ref[-1])) < 1e-5
     Xd, sd, *_, dstats = DP5(x0, p, ROAD, t_out, NOBP, 1e-6, atol, np.full(2, 1e300), 1.0,
-                             1e-12, 10**8, _P, 1)
+                             1e-12, 10**8, DP5_TABLEAU, 1)
     assert sd == OK and np.max(np.abs(Xd[:, 0] - ref[:, 0])) < 1e-3
     assert dstats[0] > 100 * stats[0], (dstats[0], stats[0])
 
@@ -176,7 +176,7 @@ def _hybrid_and_dp5(system, case, t_end, params=None):
     atol, xlim = sysm.tolerances(prm, 1e-6)
     t_out = output_grid(t_end, 1e-3)
     args = (sysm.initial_state(prm), sysm.pack(prm), rd.arrays, t_out,
-            rd.breakpoints(float(t_out[-1])), 1e-6, atol, xlim, 1e-2, 1e-12, 10**7, _P,
+            rd.breakpoints(float(t_out[-1])), 1e-6, atol, xlim, 1e-2, 1e-12, 10**7, DP5_TABLEAU,
             sysm.n_work)
     return rosenbrock.hybrid(sysm.compiled)(*args), sysm.compiled.dopri5(*args)
 

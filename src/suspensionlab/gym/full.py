@@ -43,11 +43,11 @@ from ..hardware import Hardware
 from ..hardware.ecu import sos_step
 from ..hardware.options import ADC_RANGES
 from ..model.layout import U_EXT
-from ..numerics.engine import _P, OK, Compiled
+from ..numerics.engine import DP5_TABLEAU, OK, Compiled
 from ..numerics.jit import jit
 from ..scoring import comfort
 from ..sim.results import SolverStats
-from ..sim.sampled import _hardware
+from ..sim.sampled import resolve_hardware
 from ..studies.compare.full import full_road, parse_full_spec, split_wheels
 from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y, vehicle_scores
 from ..vehicle.fullcar import (
@@ -60,7 +60,7 @@ from ..vehicle.fullcar import (
     open_loop_pair,
 )
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
-from ..vehicle.simulate import BODY_STATES, _names, build_full_result, get_full_system
+from ..vehicle.simulate import BODY_STATES, build_full_result, corner_names, get_full_system
 from .policies import ControllerPolicy, episode
 from .quarter import OBSERVATIONS, Reward
 
@@ -125,7 +125,7 @@ class FullCarEnv(gym.Env):
                  seat: tuple[float, float] = (SEAT_X, SEAT_Y)):
 
         self.params = resolve_fullcar_params(params)
-        self.hardware = _hardware(hardware, self.params.fl)
+        self.hardware = resolve_hardware(hardware, self.params.fl)
         if self.hardware.u_max_mA is None:
             raise ValueError("hardware.u_max_mA: an environment needs a current rating (the "
                              "action space is bounded)")
@@ -233,7 +233,7 @@ class FullCarEnv(gym.Env):
         self._p[self._u_idx] = self.u_applied
         X, status, _, _, _ = self._comp.dopri5(
             self.x, self._p, self._ra, np.array([t0, t1]), self._bps[self._ibp:j], 1e-7,
-            self._atol, self._xlim, self.ts, 1e-14, 10**6, _P, self._n_wk)
+            self._atol, self._xlim, self.ts, 1e-14, 10**6, DP5_TABLEAU, self._n_wk)
         self.k += 1
         if status != OK:
             obs = np.zeros(self.observation_space.shape, dtype=np.float32)
@@ -301,8 +301,8 @@ class FullCarEnv(gym.Env):
         cols = [3 + i * N_CO + 9 for i in range(4)]
         Y[:-1, cols] = Y[1:, cols]
         sysm = SimpleNamespace(name="gym", state_names=BODY_STATES
-                               + _names(("xu", "vu", "PL", "Av")),
-                               output_names=BODY_OUTPUTS + _names(CORNER_OUTPUTS))
+                               + corner_names(("xu", "vu", "PL", "Av")),
+                               output_names=BODY_OUTPUTS + corner_names(CORNER_OUTPUTS))
         return build_full_result(sysm, self.road, self.params, A[:, 0], A[:, 1:1 + n], Y,
                                  SolverStats(f"gym {self.ts:g} s", "numba", self.k, 0, 0), {})
 

@@ -37,14 +37,14 @@ from ..hardware.options import ADC_RANGES
 from ..model.layout import U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, contact_force, tire_force
-from ..numerics.engine import _P, OK
+from ..numerics.engine import DP5_TABLEAU, OK
 from ..numerics.jit import jit
 from ..presets import resolve_params
 from ..road.events import parse_road_spec
 from ..road.profile import road_eval
 from ..scoring import comfort
 from ..sim.results import SolverStats
-from ..sim.sampled import _OPEN_LOOP, _hardware, open_loop_rhs
+from ..sim.sampled import OPEN_LOOP, open_loop_rhs, resolve_hardware
 from ..sim.simulate import build_result
 from ..sim.systems import PLANT_STATES, plant_scale
 
@@ -126,7 +126,7 @@ class QuarterCarEnv(gym.Env):
                  reward: Reward | None = None):
 
         self.params = resolve_params(params)
-        self.hardware = _hardware(hardware, self.params)
+        self.hardware = resolve_hardware(hardware, self.params)
         if self.hardware.u_max_mA is None:
             raise ValueError("hardware.u_max_mA: an environment needs a current rating (the "
                              "action space is bounded)")
@@ -198,9 +198,9 @@ class QuarterCarEnv(gym.Env):
         while j < self._bps.shape[0] and self._bps[j] < t1:
             j += 1
         self._p[U_EXT] = self.u_applied
-        X, status, _, _, _ = _OPEN_LOOP.dopri5(
+        X, status, _, _, _ = OPEN_LOOP.dopri5(
             self.x, self._p, self._ra, np.array([t0, t1]), self._bps[self._ibp:j], 1e-7,
-            self._atol, self._xlim, self.ts, 1e-14, 10**6, _P, 1)
+            self._atol, self._xlim, self.ts, 1e-14, 10**6, DP5_TABLEAU, 1)
         self.k += 1
         if status != OK:
             obs = np.zeros(4, dtype=np.float32)

@@ -74,7 +74,7 @@ def _kind(v: Any) -> str:
     return f"a {type(v).__name__}"
 
 
-def _number(v: Any) -> float:
+def strict_number(v: Any) -> float:
     """A real number as float; a bool, string or anything else is refused (never coerced)."""
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
         raise PydanticCustomError("number_type", "must be a number, not {kind}", {"kind": _kind(v)})
@@ -85,12 +85,12 @@ def _number(v: Any) -> float:
             from None
 
 
-def _optional_number(v: Any) -> float | None:
-    return None if v is None else _number(v)
+def optional_number(v: Any) -> float | None:
+    return None if v is None else strict_number(v)
 
 
-Num = Annotated[float, BeforeValidator(_number)]
-OptNum = Annotated[float | None, BeforeValidator(_optional_number)]
+Num = Annotated[float, BeforeValidator(strict_number)]
+OptNum = Annotated[float | None, BeforeValidator(optional_number)]
 
 
 def _vector(v: Any, n: int, lo: float, hi: float, what: str) -> tuple[float, ...]:

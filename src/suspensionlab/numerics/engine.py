@@ -37,7 +37,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339
                                 22 / 525, -1 / 40)
 # continuous extension (Shampine 1986, as in Hairer's DOPRI5 / SciPy's RK45): coefficients of
 # theta, theta^2, theta^3, theta^4 for each stage
-_P = np.array([
+DP5_TABLEAU = np.array([
     [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
     [0.0, 0.0, 0.0, 0.0],
     [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
@@ -49,7 +49,7 @@ _P = np.array([
 ])
 
 
-def _dp5_stages(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn):
+def dp5_stages(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn):
     """Stages 2-7 of DP5(4) from k1 = f(t, x): k2..k7, the fifth-order solution xn and, in
     y6, the sixth stage's argument (y6 may be y)."""
     n = x.shape[0]
@@ -76,7 +76,7 @@ def _dp5_stages(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn
 
 
 @jit(inline="always")
-def _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim):
+def dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim):
     """(The embedded error's norm, whether xn is inside xlim and finite) of a DP5(4) step."""
     n = x.shape[0]
     err = 0.0
@@ -92,7 +92,7 @@ def _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim):
 
 
 @jit(inline="always")
-def _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P):
+def dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P):
     """The output grid points in (t, t + hs] from DP5's 4th-order continuous extension
     (coefficients P); returns the next grid index."""
     n = x.shape[0]
@@ -114,7 +114,7 @@ def _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P):
     return i_out
 
 
-DP5_STAGES = None  # _dp5_stages bound to the system's RHS (`bind_dopri5`)
+DP5_STAGES = None  # dp5_stages bound to the system's RHS (`bind_dopri5`)
 
 
 def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work):
@@ -159,7 +159,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
         ts = t + 0.5 * hs
         DP5_STAGES(t, hs, ts, x, k1, p, road, wk, y, y, k2, k3, k4, k5, k6, k7, xn)
         stats[2] += 6
-        err, finite = _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
+        err, finite = dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
         if not finite or not math.isfinite(err):
             if hs > h_min:
                 h = 0.1 * hs
@@ -167,7 +167,7 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 continue
             return out[:i_out], NONFINITE, t, xn, stats
         if err <= 1.0:
-            i_out = _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
+            i_out = dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
             t = t_stop if land else t + hs
             for i in range(n):
                 x[i] = xn[i]
@@ -268,7 +268,7 @@ def bind_dopri5(template, name: str, rhs, cache: bool = True, **bindings):
     """``template`` (:func:`_dopri5`, or a kernel built on its step such as the switching
     kernel of :mod:`suspensionlab.rosenbrock`) compiled with RHS and the DP5(4) stages bound
     to ``rhs``; ``cache=False`` for a right-hand side outside the package (a test's)."""
-    stages = specialise(_dp5_stages, f"dp5_stages_{name}", cache=cache, inline=True, RHS=rhs)
+    stages = specialise(dp5_stages, f"dp5_stages_{name}", cache=cache, inline=True, RHS=rhs)
     return specialise(template, f"{template.__name__.lstrip('_')}_{name}", cache=cache,
                       RHS=rhs, DP5_STAGES=stages, **bindings)
 

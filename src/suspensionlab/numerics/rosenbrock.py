@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from . import engine as _eng
-from .engine import NONFINITE, OK, TOO_MANY, UNDERFLOW, _dp5_dense, _dp5_error
+from .engine import NONFINITE, OK, TOO_MANY, UNDERFLOW, dp5_dense, dp5_error
 from .jit import jit, specialise
 
 RHS = None  # bound per system by `specialise`
@@ -490,7 +490,7 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             # ---- the engine's DP5(4) step, plus DOPRI5's stiffness estimate ----
             DP5_STAGES(t, hs, ts, x, k1, p, road, wk, y, y6, k2, k3, k4, k5, k6, k7, xn)
             stats[2] += 6
-            err, finite = _dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
+            err, finite = dp5_error(hs, x, xn, k1, k3, k4, k5, k6, k7, atol, rtol, xlim)
         else:
             # ---- ROS34PW2, as _ros34pw2 ----
             if need_j:
@@ -536,7 +536,7 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 lam = math.sqrt(num / den) if den > 0.0 else 0.0
                 fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
             else:
-                i_out = _dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
+                i_out = dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P)
                 # DOPRI5's stiffness test: h |lambda| ~ h |k7 - k6| / |xn - y6|
                 num = 0.0
                 den = 0.0

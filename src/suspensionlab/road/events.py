@@ -24,7 +24,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .iso import N_MAX, N_MIN, _plan, check_count, check_range, class_name, iso8608, speed_value
+from .iso import (
+    N_MAX,
+    N_MIN,
+    check_count,
+    check_range,
+    class_name,
+    iso8608,
+    plan_profile,
+    speed_value,
+)
 from .profile import Road, case, flat, sinusoid
 
 if TYPE_CHECKING:
@@ -302,7 +311,7 @@ def parse_road_spec(text: str) -> RoadSpec:
             speed_value("speed (m/s)", kw["speed"])
             check_range("t0 (s)", kw.get("t0", 0.0), ge=0.0, le=1e6)
             check_count("seed", kw.get("seed", 0))
-            _plan(kw["road_class"], kw["length"], kw.get("seed", 0), kw.get("n_min", N_MIN),
+            plan_profile(kw["road_class"], kw["length"], kw.get("seed", 0), kw.get("n_min", N_MIN),
                   kw.get("n_max", N_MAX), kw.get("n_components"), None, None, 2.0)
             end = kw.get("t0", 0.0) + kw["length"] / kw["speed"]
             return RoadSpec(t, "iso", tuple(kw.items()), True, "seed" in opts, end)

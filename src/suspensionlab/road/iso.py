@@ -192,7 +192,7 @@ def _phases(seed: object, phases: object, n: int | None) -> np.ndarray:
     return ph
 
 
-def _synthesize(n: np.ndarray, a: np.ndarray, phi: np.ndarray, h: float, m: int) -> np.ndarray:
+def synthesize(n: np.ndarray, a: np.ndarray, phi: np.ndarray, h: float, m: int) -> np.ndarray:
     """z at x_j = j h, j < m, as blocked complex matrix products.
 
     x_j = (b B + r) h: e^{i 2 pi n x_j} = e^{i 2 pi n b B h} e^{i 2 pi n r h}, so the sum is
@@ -212,12 +212,12 @@ def _synthesize(n: np.ndarray, a: np.ndarray, phi: np.ndarray, h: float, m: int)
     return z[:m]
 
 
-def _slope(n: np.ndarray, a: np.ndarray, phi: np.ndarray, x: float) -> float:
+def slope(n: np.ndarray, a: np.ndarray, phi: np.ndarray, x: float) -> float:
     """dz/dx of the harmonic sum at one x (m/m)."""
     return float(-np.sum(a * 2.0 * math.pi * n * np.sin(2.0 * math.pi * n * x + phi)))
 
 
-def _plan(road_class: str, length: object, seed: object, n_min: object, n_max: object,
+def plan_profile(road_class: str, length: object, seed: object, n_min: object, n_max: object,
           n_components: object, dx: object, phases: object, w: object):
     """Validate everything once, refuse oversized work, return the synthesis inputs."""
     road_class = class_name(road_class)
@@ -283,9 +283,9 @@ def profile(road_class: str, length: float, seed: int = 0, n_min: float = N_MIN,
     x, z : numpy.ndarray
         Distance (m) from 0 to ``length`` and elevation (m).
     """
-    nf, amp, ph, h, m = _plan(road_class, length, seed, n_min, n_max, n_components, dx,
+    nf, amp, ph, h, m = plan_profile(road_class, length, seed, n_min, n_max, n_components, dx,
                               phases, w)
-    z = _synthesize(nf, amp, ph, h, m)
+    z = synthesize(nf, amp, ph, h, m)
     return np.arange(m) * h, z
 
 
@@ -326,13 +326,13 @@ def iso8608(road_class: str, speed: float, length: float, seed: int = 0,
     cls = class_name(road_class)
     v = speed_value("speed (m/s)", speed)
     t0 = check_range("t0 (s)", t0, ge=0.0, le=1e6)
-    nf, amp, ph, h, m = _plan(cls, length, seed, n_min, n_max, n_components, dx, phases, w)
-    z = _synthesize(nf, amp, ph, h, m)
+    nf, amp, ph, h, m = plan_profile(cls, length, seed, n_min, n_max, n_components, dx, phases, w)
+    z = synthesize(nf, amp, ph, h, m)
     t = t0 + np.arange(m) * (h / v)
     if not np.all(np.diff(t) > 0):
         raise ValueError(f"t0 = {t0:g} s is too large for a time step of {h / v:.3g} s")
     # C2 cubic spline through the exact samples, clamped to the exact end slopes (vr = v dz/dx)
-    ends = ((1, v * _slope(nf, amp, ph, 0.0)), (1, v * _slope(nf, amp, ph, (m - 1) * h)))
+    ends = ((1, v * slope(nf, amp, ph, 0.0)), (1, v * slope(nf, amp, ph, (m - 1) * h)))
     spline = CubicSpline(t, z - z[0], bc_type=ends)
     length = float(length)
     tag = "phases" if phases is not None else f"seed{int(seed)}"

@@ -19,7 +19,7 @@ import numpy as np
 from ..infra.checks import check_choice, check_int, shown
 from ..model.params import ParameterError, Params, make_params
 from ..numerics import rosenbrock
-from ..numerics.engine import _P, OK
+from ..numerics.engine import DP5_TABLEAU, OK
 from ..numerics.jit import specialise
 from ..presets import resolve_params
 from ..road.profile import Road
@@ -254,7 +254,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
             ATOL = np.stack([a for a, _ in tol])
             XLIM = np.stack([x for _, x in tol])
             S, status, t_fail, steps = fn(X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step,
-                                          1e-12, max_steps, _P, sysm.n_work,
+                                          1e-12, max_steps, DP5_TABLEAU, sysm.n_work,
                                           len(sysm.output_names), src, idx)
             for j, pr in enumerate(chunk):
                 row: dict[str, Any] = {k: getattr(pr, k) for k in keys}

@@ -54,7 +54,7 @@ from ..infra.checks import check_real
 from ..model.layout import U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, plant_rhs, tire_force, tire_outputs
-from ..numerics.engine import _P, OK, Compiled
+from ..numerics.engine import DP5_TABLEAU, OK, Compiled
 from ..numerics.jit import jit, specialise
 from ..presets import resolve_params
 from ..road.profile import Road, road_eval
@@ -127,7 +127,7 @@ def open_loop_rhs(t, ts, x, p, road, dx, wk):
     plant_rhs(x, p[U_EXT], tire_force(x[2], x[3], xr, vr, p), p, dx)
 
 
-_OPEN_LOOP = Compiled("open_loop", open_loop_rhs)  # the sampled loop's outputs are its own
+OPEN_LOOP = Compiled("open_loop", open_loop_rhs)  # the sampled loop's outputs are its own
 
 #: The default sample rate of :func:`simulate_sampled`, Hz: above the ~80 kHz the loop needs.
 DEFAULT_RATE_HZ = 100e3
@@ -277,7 +277,7 @@ def _hw_loop(law):
     if law.name not in _HW_LOOPS:
         _HW_LOOPS[law.name] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
                                          CTRL_STEP=controller_stepper(law),
-                                         PLANT_DOPRI=_OPEN_LOOP.dopri5, **_bindings(law))
+                                         PLANT_DOPRI=OPEN_LOOP.dopri5, **_bindings(law))
     return _HW_LOOPS[law.name]
 
 
@@ -353,7 +353,7 @@ def limit_cycle_threshold_mA(u_max_mA: float | None) -> float:
     return min(LIMIT_CYCLE_THRESHOLD_MA, LIMIT_CYCLE_SHARE_OF_RATING * float(u_max_mA))
 
 
-def _hardware(hardware, prm: Params, **keywords) -> Hardware:
+def resolve_hardware(hardware, prm: Params, **keywords) -> Hardware:
     """The Hardware of a run: the profile or object given, with the keywords that are not
     None applied over it."""
     if hardware is None:
@@ -476,7 +476,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     prm = resolve_params(params)
     plant_prm = prm if plant_params is None else resolve_params(plant_params)
     try:
-        hw = _hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
+        hw = resolve_hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
                        u_max_mA=u_max_mA, noise=noise, adc_bits=adc_bits, dac_bits=dac_bits,
                        estimator=estimator)
     except ValidationError as exc:
@@ -540,7 +540,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = _hw_loop(law)(
         np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period, rtol,
         np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
-        np.ascontiguousarray(xlim[N_PLANT:]), _P, hwv, kfd.packed(), int(seed),
+        np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
     if status != OK:
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",

@@ -17,7 +17,7 @@ import numpy as np
 from ..infra.checks import check_choice, shown
 from ..model.params import Params
 from ..numerics import rosenbrock
-from ..numerics.engine import _P, NONFINITE, OK, TOO_MANY
+from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY
 from ..presets import resolve_params
 from ..road.profile import Road
 from .checks import (
@@ -180,11 +180,11 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
 
         kern = rosenbrock.kernel(comp) if method == "rosenbrock" else rosenbrock.hybrid(comp)
         X, status, tf, xf, st = kern(x_init, p, ra, t_out, bps, rtol, atol, xlim, max_step,
-                                     1e-12, max_steps, _P, sysm.n_work)
+                                     1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
         detail = ""
     elif backend == "numba" and method == "dopri5":
         X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                            max_step, 1e-12, max_steps, _P, sysm.n_work)
+                                            max_step, 1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
         detail = ""
     elif backend == "numba":
         X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,

@@ -45,7 +45,7 @@ class System:
     def effective(self, prm: Params) -> Params:
         """The parameters the run uses: ``prm`` with the values the controller fixes (an
         ablation such as ``nac_nolanding`` fixes kappa_Rh = 0)."""
-        return _effective(self.controller, prm)
+        return effective_params(self.controller, prm)
 
     def check_overrides(self, names) -> None:
         """Refuse an override of a value the controller fixes."""
@@ -78,7 +78,7 @@ def _passive_system() -> System:
                   lambda prm: np.array([0.01, 0.1, 0.01, 0.1]), False, passive.N_WORK)
 
 
-def _effective(ctrl: Controller | None, prm: Params) -> Params:
+def effective_params(ctrl: Controller | None, prm: Params) -> Params:
     fixed = ctrl.fixed if ctrl else {}
     if not fixed or all(getattr(prm, k) == v for k, v in fixed.items()):
         return prm
@@ -105,7 +105,7 @@ def controlled_system(ctrl: Controller) -> System:
     return System(
         ctrl.name, ctrl.description, PLANT_STATES + ctrl.state_names,
         BASE_OUTPUTS + ctrl.signal_names, _compiled(ctrl),
-        lambda prm, c=ctrl: c.pack(_effective(c, prm)),
+        lambda prm, c=ctrl: c.pack(effective_params(c, prm)),
         lambda prm, c=ctrl: np.concatenate((np.zeros(N_PLANT), c.initial_state(prm))),
         lambda prm, c=ctrl: np.concatenate((plant_scale(prm), c.state_scale(prm))),
         True, N_MEAS + max(1, ctrl.law.n_work), ctrl)

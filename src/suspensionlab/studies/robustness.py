@@ -307,7 +307,7 @@ def _roads(roads: Sequence[str] | str, t_end: float | None) -> list[tuple[str, i
     return out
 
 
-def _hardware(hardware: Any, design: Params):
+def resolve_hardware(hardware: Any, design: Params):
     """A Hardware for the entry (a profile name resolved with its design parameters: the
     rated current is a property of the ECU, not of the true plant), or None."""
     if hardware is None:
@@ -397,7 +397,7 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
         n_var = len(plants)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
-    hws = [_hardware(hardware, d) for _, _, d in ents]
+    hws = [resolve_hardware(hardware, d) for _, _, d in ents]
     # the size, before any variant is built or run
     total = len(ents) * n_var * len(rds)
     if total > MAX_RUNS:

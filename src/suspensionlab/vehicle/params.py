@@ -42,19 +42,19 @@ from pydantic import (
 from ..model.params import (
     ParameterError,
     Params,
-    _number,
-    _optional_number,
     cut,
     make_params,
+    optional_number,
     show,
+    strict_number,
 )
 
 LABELS = ("paper", "assumed", "derived")
 CORNERS = ("fl", "fr", "rl", "rr")
 """Corner names and order: front left, front right, rear left, rear right."""
 
-Num = Annotated[float, BeforeValidator(_number)]
-OptNum = Annotated[float | None, BeforeValidator(_optional_number)]
+Num = Annotated[float, BeforeValidator(strict_number)]
+OptNum = Annotated[float | None, BeforeValidator(optional_number)]
 
 _REL_TOL = 1e-9  # static balance (relative)
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..infra.checks import check_range
 from ..road import iso as _iso
 from ..road.events import parse_road_spec
 from ..road.profile import Road, flat
@@ -204,7 +205,7 @@ def _coherence(coherence: object, n: np.ndarray, track: float) -> np.ndarray:
             return isotropic_ratio(n, track)
         raise ValueError(f"coherence must be one of {', '.join(COHERENCE)} or a number in "
                          f"[0, 1] (got {coherence!r})")
-    rho = _iso._real("coherence", coherence, ge=0.0, le=1.0)
+    rho = check_range("coherence", coherence, ge=0.0, le=1.0)
     return np.full_like(n, rho)
 
 
@@ -213,10 +214,10 @@ def _table(nf, amp, ph, h, m, speed, t0, name, desc) -> Road:
     builds it (C2 cubic spline clamped to the exact end slopes, xr starting at 0)."""
     from scipy.interpolate import CubicSpline
 
-    z = _iso._synthesize(nf, amp, ph, h, m)
+    z = _iso.synthesize(nf, amp, ph, h, m)
     t = t0 + np.arange(m) * (h / speed)
-    ends = ((1, speed * _iso._slope(nf, amp, ph, 0.0)),
-            (1, speed * _iso._slope(nf, amp, ph, (m - 1) * h)))
+    ends = ((1, speed * _iso.slope(nf, amp, ph, 0.0)),
+            (1, speed * _iso.slope(nf, amp, ph, (m - 1) * h)))
     spline = CubicSpline(t, z - z[0], bc_type=ends)
     return Road(name, table_t=t, table_c=np.ascontiguousarray(spline.c), description=desc)
 
@@ -247,10 +248,10 @@ def iso(road_class: str, speed: float, length: float, seed: int = 0,
     """
     cls = _iso.class_name(road_class)
     v = _iso.speed_value("speed (m/s)", speed)
-    t0 = _iso._real("t0 (s)", t0, ge=0.0, le=1e6)
-    track = _iso._real("track (m)", track, gt=0.0, le=10.0)
-    wheelbase = _iso._real("wheelbase (m)", wheelbase, gt=0.0, le=20.0)
-    nf, amp, ph, h, m = _iso._plan(cls, length, seed, n_min, n_max, n_components, None,
+    t0 = check_range("t0 (s)", t0, ge=0.0, le=1e6)
+    track = check_range("track (m)", track, gt=0.0, le=10.0)
+    wheelbase = check_range("wheelbase (m)", wheelbase, gt=0.0, le=20.0)
+    nf, amp, ph, h, m = _iso.plan_profile(cls, length, seed, n_min, n_max, n_components, None,
                                    None, 2.0)
     rho = _coherence(coherence, nf, track)
     psi = np.random.Generator(np.random.PCG64(int(seed) + 1)).uniform(0.0, 2 * math.pi,

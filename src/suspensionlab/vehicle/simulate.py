@@ -21,7 +21,7 @@ from ..controllers.skyhook import SIGNAL_NAMES as SKY_SIGNALS
 from ..infra.checks import check_choice
 from ..model.layout import pack
 from ..model.params import Params
-from ..numerics.engine import _P, NONFINITE, OK, TOO_MANY, Compiled
+from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY, Compiled
 from ..road.profile import Road
 from ..sim.checks import (
     BACKENDS,
@@ -35,7 +35,7 @@ from ..sim.checks import (
 )
 from ..sim.checks import initial_state as quarter_x0
 from ..sim.results import SimulationError, SolverStats
-from ..sim.systems import _effective, get_system, plant_scale
+from ..sim.systems import effective_params, get_system, plant_scale
 from .fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
@@ -93,7 +93,7 @@ class FullCarSystem:
         """``fc`` with every corner's values fixed by the controller (ablations)."""
         if self.controller is None or not self.controller.fixed:
             return fc
-        return fc.replace(**{w: _effective(self.controller, p)
+        return fc.replace(**{w: effective_params(self.controller, p)
                              for w, p in zip(CORNERS, fc.corners)})
 
     def pack(self, fc: FullCarParams) -> np.ndarray:
@@ -129,7 +129,7 @@ class FullCarSystem:
         return atol, xlim
 
 
-def _names(per_corner: tuple[str, ...]) -> tuple[str, ...]:
+def corner_names(per_corner: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(f"{n}_{w}" for w in CORNERS for n in per_corner)
 
 
@@ -137,7 +137,8 @@ def _passive() -> FullCarSystem:
     rhs, outputs, n_wk = compiled_pair("passive", passive=True)
     return FullCarSystem(
         "passive", "passive full car: spring, damper and tire at every corner",
-        BODY_STATES + _names(("xu", "vu")), BODY_OUTPUTS + _names(PASSIVE_CORNER_OUTPUTS),
+        BODY_STATES + corner_names(("xu", "vu")),
+        BODY_OUTPUTS + corner_names(PASSIVE_CORNER_OUTPUTS),
         Compiled("fullcar_passive", rhs, outputs), lambda prm: _pack_quarter(prm),
         lambda prm: np.zeros(0), lambda prm: np.zeros(0), 2, 0, n_wk, "passive")
 
@@ -155,10 +156,10 @@ def _controlled(ctrl: Controller) -> FullCarSystem:
     name = "closed_loop" if law.name == "nac" else f"loop_{law.name}"
     return FullCarSystem(
         ctrl.name, ctrl.description + " (at every corner, decentralised)",
-        BODY_STATES + _names(("xu", "vu", "PL", "Av")) + _names(ctrl.state_names),
-        BODY_OUTPUTS + _names(CORNER_OUTPUTS + ctrl.signal_names),
+        BODY_STATES + corner_names(("xu", "vu", "PL", "Av")) + corner_names(ctrl.state_names),
+        BODY_OUTPUTS + corner_names(CORNER_OUTPUTS + ctrl.signal_names),
         _compiled(f"fullcar_{name}", rhs, outputs),
-        lambda prm, c=ctrl: c.pack(_effective(c, prm)), ctrl.initial_state,
+        lambda prm, c=ctrl: c.pack(effective_params(c, prm)), ctrl.initial_state,
         ctrl.state_scale, 4, len(ctrl.state_names), n_wk, ctrl.name, ctrl)
 
 
@@ -171,8 +172,8 @@ def _modal_sky() -> FullCarSystem:
     return FullCarSystem(
         MODAL_SKY, "modal skyhook on heave, pitch and roll (body rates from an IMU), the "
         "corner forces tracked through PL as the quarter-car skyhook",
-        BODY_STATES + _names(("xu", "vu", "PL", "Av")),
-        BODY_OUTPUTS + _names(CORNER_OUTPUTS + SKY_SIGNALS),
+        BODY_STATES + corner_names(("xu", "vu", "PL", "Av")),
+        BODY_OUTPUTS + corner_names(CORNER_OUTPUTS + SKY_SIGNALS),
         _compiled(f"fullcar_{MODAL_SKY}", rhs, outputs), sky.pack,
         lambda prm: np.zeros(0), lambda prm: np.zeros(0), 4, 0, n_wk, "skyhook", None)
 
@@ -295,7 +296,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
     detail = ""
     if backend == "numba" and method == "dopri5":
         X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                            max_step, 1e-12, max_steps, _P, sysm.n_work)
+                                            max_step, 1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
     elif backend == "numba":
         X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
                                          sysm.n_work)
