@@ -6,10 +6,12 @@ import pytest
 from typer.testing import CliRunner
 
 from suspensionlab import Params, compare, simulate
-from suspensionlab.sim.analysis import jacobian
-from suspensionlab.studies.compare.run import RATED_CURRENT_MA, league, plan, relative_to_passive
 from suspensionlab.controllers import lqr
+from suspensionlab.model.valve import RATED_CURRENT_MA
 from suspensionlab.scoring.scores import SCORE_KEYS, scores
+from suspensionlab.sim.analysis import jacobian
+from suspensionlab.studies.compare.league import league, relative_to_passive
+from suspensionlab.studies.compare.run import plan
 
 
 @pytest.fixture(scope="module")

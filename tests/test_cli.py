@@ -6,8 +6,8 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from suspensionlab.scoring.metrics import METRIC_KEYS
 from suspensionlab import simulate
+from suspensionlab.scoring.metrics import METRIC_KEYS
 
 runner = CliRunner()
 

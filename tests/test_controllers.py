@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from suspensionlab import simulate
+from suspensionlab.model.params import Params
+from suspensionlab.model.zero_dynamics import linearise, simulate_zero_dynamics
+from suspensionlab.road import case, flat
 from suspensionlab.sim.analysis import closed_loop_eigenvalues, fastest_mode
 from suspensionlab.sim.sampled import DiscreteNAC, simulate_sampled
-from suspensionlab.model.params import Params
-from suspensionlab.road import case, flat
-from suspensionlab.model.zero_dynamics import linearise, simulate_zero_dynamics
 
 
 def test_annc_has_no_filter_and_nac_tracks_it(cases):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from suspensionlab import simulate
-from suspensionlab.sim.sampled import DEFAULT_RATE_HZ, DiscreteNAC, simulate_sampled
 from suspensionlab.scoring.metrics import LIMIT_CYCLE_THRESHOLD_MA, detect_limit_cycle
+from suspensionlab.sim.sampled import DEFAULT_RATE_HZ, DiscreteNAC, simulate_sampled
 
 
 def test_default_rate_does_not_limit_cycle():

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from suspensionlab.road import events as ev
 from suspensionlab.road import Road, case
+from suspensionlab.road import events as ev
 
 HEIGHTS = st.floats(0.001, 0.2)
 LENGTHS = st.floats(0.2, 10.0)

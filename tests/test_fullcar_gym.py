@@ -9,8 +9,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import suspensionlab.gym as sg
-from suspensionlab.scoring import comfort
 from suspensionlab.hardware import Hardware
+from suspensionlab.scoring import comfort
 from suspensionlab.vehicle.comfort import K_FACTORS, seat_acceleration
 from suspensionlab.vehicle.params import CORNERS
 

@@ -11,9 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import suspensionlab.gym as sg
+from suspensionlab.hardware import Hardware
 from suspensionlab.scoring import comfort
 from suspensionlab.sim.sampled import simulate_sampled
-from suspensionlab.hardware import Hardware
 
 QUIET = Hardware.ecu(1000.0, noise=None, adc_bits=None)  # deterministic: no noise, no ADC
 LQR = {"lqr_u_ref_mA": 1.0}

@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab.controllers import CONTROLLERS
-from suspensionlab.sim.sampled import HW_OUTPUTS, simulate_sampled
 from suspensionlab.hardware import Hardware, SensorNoise
 from suspensionlab.hardware import estimator as est
 from suspensionlab.hardware.ecu import quantise
 from suspensionlab.model.params import Params
 from suspensionlab.sim.results import SimulationError
+from suspensionlab.sim.sampled import HW_OUTPUTS, simulate_sampled
 
 # a NAC that the ideal 1 kHz loop does not destabilise (docs/hardware.md): small c_i, b3 scaled
 CALM = dict(b3_scale=0.003, c1=5.0, c2=5.0, c3=0.3, c4=5.0)

@@ -165,7 +165,7 @@ def test_bisection_fallback_finds_hinfsyns_gamma(control, design, monkeypatch):
 
 def test_runs_the_cases_and_an_iso_road_better_than_passive(control):
     from suspensionlab import compare
-    from suspensionlab.studies.compare.run import RATED_CURRENT_MA
+    from suspensionlab.model.valve import RATED_CURRENT_MA
 
     roads = ["case1", "case2", "case3", "case4", "iso:C@20:len=50"]
     df = compare(["passive", "hinf"], roads, budgets="ideal", workers=1)

@@ -22,7 +22,8 @@ from suspensionlab.model.params import (
     load_params,
     make_params,
 )
-from suspensionlab.road import _is_number, from_csv
+from suspensionlab.road import from_csv
+from suspensionlab.road.profile import _is_number
 
 FIELDS = list(Params.model_fields)
 NUMERIC = [n for n, f in Params.model_fields.items()
@@ -165,8 +166,8 @@ def test_pack_refuses_a_non_finite_derived_quantity():
 def test_every_field_at_both_ends_gives_a_finite_loop(name):
     """Tiny masses used to reach the eigenvalue solver as NaN ("Array must not contain infs
     or NaNs"); within the bounds, the parameter vector and the linearised loop are finite."""
-    from suspensionlab.sim.analysis import closed_loop_eigenvalues
     from suspensionlab.model.layout import pack
+    from suspensionlab.sim.analysis import closed_loop_eigenvalues
 
     for v in bounds(name):
         if name == "Ct" and v == 0:

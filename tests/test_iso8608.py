@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import welch
 
-from suspensionlab.road import iso
-from suspensionlab.road import Road
+from suspensionlab.road import Road, iso
 
 CLASSES = st.sampled_from(list("ABCDEFGHabcdefgh"))
 

@@ -9,10 +9,10 @@ hand derivation, and runs on the plain-Python copy of the very code the engine c
 import numpy as np
 import pytest
 
-from suspensionlab.numerics.jit import pure
 from suspensionlab.model.backstepping import control_law
 from suspensionlab.model.layout import B2, B3, pack
 from suspensionlab.model.params import Params
+from suspensionlab.numerics.jit import pure
 
 law = pure(control_law)
 H = 1e-30

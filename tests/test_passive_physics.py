@@ -7,9 +7,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from suspensionlab import simulate
-from suspensionlab.studies.paper.experiments import steady_amplitude
 from suspensionlab.model.params import Params
 from suspensionlab.road import case, flat, sinusoid
+from suspensionlab.studies.paper.experiments import steady_amplitude
 
 
 @pytest.mark.parametrize("system", ["passive", "nac", "annc"])

@@ -19,8 +19,8 @@ from markdown_it import MarkdownIt
 from suspensionlab import figures as F
 from suspensionlab.apps import report as R
 from suspensionlab.model.params import Params
-from suspensionlab.sim.results import Result, SolverStats
 from suspensionlab.road import case as road_case
+from suspensionlab.sim.results import Result, SolverStats
 
 ROOT = Path(__file__).resolve().parents[1]
 MDI = MarkdownIt("commonmark").enable("table")

@@ -9,11 +9,11 @@ import jsonschema
 import pytest
 from test_report_render import MDI, dangling_links, tables
 
+from suspensionlab import simulate
+from suspensionlab.apps.report import SCHEMA_PATH, write_report
+from suspensionlab.model.params import Params
 from suspensionlab.studies.paper.claims import evaluate_claims
 from suspensionlab.studies.paper.experiments import SWEEP_AMPLITUDE
-from suspensionlab.model.params import Params
-from suspensionlab.apps.report import SCHEMA_PATH, write_report
-from suspensionlab import simulate
 
 FIGS = [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]
 

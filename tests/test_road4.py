@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from suspensionlab.road import case, flat, from_samples, sinusoid
 from suspensionlab.road.events import bump, pothole, step
 from suspensionlab.road.iso import iso8608
-from suspensionlab.road import case, flat, from_samples, sinusoid
 from suspensionlab.vehicle import road4
 
 _ROADS = {"case1": case(1), "case2": case(2), "case4": case(4),

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from suspensionlab.sim import sampled as discrete
 from suspensionlab.hardware import Hardware
 from suspensionlab.model.params import Params
-from suspensionlab.sim.results import SimulationError
 from suspensionlab.scoring.scores import scores
+from suspensionlab.sim import sampled as discrete
+from suspensionlab.sim.results import SimulationError
 from suspensionlab.studies import robustness as rb
 
 NOMINAL = Params()

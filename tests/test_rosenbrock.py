@@ -11,10 +11,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab import SimulationError, simulate, simulate_batch
-
-from suspensionlab.numerics import rosenbrock
-from suspensionlab.numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY, UNDERFLOW, _dopri5, bind_dopri5
 from suspensionlab.model.params import Params
+from suspensionlab.numerics import rosenbrock
+from suspensionlab.numerics.engine import (
+    DP5_TABLEAU,
+    NONFINITE,
+    OK,
+    TOO_MANY,
+    UNDERFLOW,
+    _dopri5,
+    bind_dopri5,
+)
 
 ROAD = (np.zeros((0, 4)), np.zeros((0, 5)), np.zeros(0), np.zeros((4, 0)))
 NOBP = np.zeros(0)

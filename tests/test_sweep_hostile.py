@@ -17,8 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from suspensionlab.studies import sweep as sw
 from suspensionlab.apps.cli import app
+from suspensionlab.studies import sweep as sw
 from suspensionlab.studies.sweep import ManifestError, SpecError, SweepWarning, load_spec, run_sweep
 
 BASE = """

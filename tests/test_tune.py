@@ -19,8 +19,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from suspensionlab.studies.compare.run import rated_current_mA
 from suspensionlab.model.params import Params, load_params
+from suspensionlab.model.valve import rated_current_mA
 from suspensionlab.sim.results import SimulationError
 from suspensionlab.studies import tune
 from suspensionlab.studies.tune.spec import SpecError, spec_from_dict

@@ -9,12 +9,12 @@ import pytest
 from typer.testing import CliRunner
 
 from suspensionlab import simulate
-
-from suspensionlab.scoring import comfort
-from suspensionlab.studies.compare.run import compare, league, plan
 from suspensionlab.apps.cli import app
+from suspensionlab.scoring import comfort
 from suspensionlab.scoring.scores import SCORE_KEYS, scores
 from suspensionlab.studies.compare.full import full_road, split_wheels
+from suspensionlab.studies.compare.league import league
+from suspensionlab.studies.compare.run import compare, plan
 from suspensionlab.vehicle.comfort import (
     FULL_SCORE_KEYS,
     K_FACTORS,
@@ -194,8 +194,8 @@ def test_cli_compare_vehicle_full(tmp_path):
 def test_rated_budget_limits_every_corner():
     """The rated budget limits every corner's current: the NAC on the one-sided pothole
     saturates at rated_current_mA at all four corners (unlimited, it diverges)."""
-    from suspensionlab.studies.compare.run import Job, rated_current_mA
     from suspensionlab.studies.compare.full import run_full_job
+    from suspensionlab.studies.compare.run import Job, rated_current_mA
 
     row = run_full_job(Job("nac", POTHOLE + ":wheels=fl", 0, "rated", 0.6, "full"),
                        FullCarParams())

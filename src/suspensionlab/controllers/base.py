@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.gains import GAINS, GainSet, gain_values
 from ..model.plant import N_PLANT, plant_rhs, saturate_current, tire_force, tire_outputs
 from ..numerics.jit import jit, specialise
 from ..road.profile import road_eval
@@ -78,8 +79,9 @@ def _loop_outputs(t, x, p, road, out):
     SIGNALS(t, y, x[N_PLANT:], dx[N_PLANT:], p, wk[N_MEAS:], out[N_BASE_OUT:])
 
 
-def _no_signals(t, y, xc, dxc, p, wk, out):
-    """A controller without extra signals."""
+@jit
+def no_signals(t, y, xc, dxc, p, wk, out):
+    """The signal law of a controller without extra signals."""
     return None
 
 
@@ -112,25 +114,29 @@ class Law:
         return np.array([1.0 if m in self.measures else 0.0 for m in MEASURABLE])
 
     def loop(self):
-        """(rhs, outputs) of the closed loop, compiled and cached once per law."""
-        if self.name not in _LOOPS:
+        """(rhs, outputs) of the closed loop, compiled and cached once per law (keyed by the
+        law itself: a law registered again under the same name gets its own loop)."""
+        if self not in _LOOPS:
             b = dict(LAW=self.law, SIGNALS=self.signals, MEASURED=self.mask,
                      N_CTRL_WORK=max(1, self.n_work))
-            _LOOPS[self.name] = (specialise(_loop_rhs, f"loop_rhs_{self.name}", **b),
-                                 specialise(_loop_outputs, f"loop_outputs_{self.name}", **b))
-        return _LOOPS[self.name]
+            _LOOPS[self] = (specialise(_loop_rhs, f"loop_rhs_{self.name}", **b),
+                            specialise(_loop_outputs, f"loop_outputs_{self.name}", **b))
+        return _LOOPS[self]
 
 
-_LOOPS: dict[str, tuple[Any, Any]] = {}
+_LOOPS: dict[Law, tuple[Any, Any]] = {}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Controller:
     """A registered controller: a compiled :class:`Law` and how to start and scale it.
 
     ``fixed`` are parameter values the controller imposes (an ablation such as the NAC
     without its landing tire is the NAC law with ``kappa_Rh = 0``); ``source`` cites its
-    equations and ``gains`` says how its gains were chosen.
+    equations and ``tuning`` says how its gains were chosen. ``gains`` is the controller's
+    own :class:`~suspensionlab.model.gains.GainSet` (None: it has none, or its gains are
+    fields of :class:`~suspensionlab.model.params.Params`, as the built-in baselines').
+    Two controllers are equal only if they are the same object.
     """
 
     name: str
@@ -142,9 +148,22 @@ class Controller:
     initial_state: Callable[[Any], np.ndarray]
     state_scale: Callable[[Any], np.ndarray]
     source: str
-    gains: str
+    tuning: str
     fixed: dict[str, Any] = field(default_factory=dict)
+    gains: type[GainSet] | None = None
+    #: the controller uses the landing tire (eq. 13 divides by Ct): Ct = 0 is refused
+    needs_tire_damping: bool = False
 
     @property
     def measures(self) -> tuple[str, ...]:
+        """The signals the law reads (a subset of :data:`MEASURABLE`)."""
         return self.law.measures
+
+    def parameter_vector(self, prm: Any) -> np.ndarray:
+        """The vector ``p`` the law receives: ``pack(prm)`` with the controller's own gains
+        (``prm.gains`` over the gain set's defaults) in ``p[GAINS:GAINS + n]``."""
+        p = self.pack(prm)
+        if self.gains is not None:
+            g = gain_values(self.gains, self.name, prm.gains).vector()
+            p[GAINS:GAINS + g.size] = g
+        return p

@@ -71,7 +71,9 @@ import numpy as np
 from ..model.layout import HINF, HINF_N_MAX, N_P_EXT
 from ..model.layout import pack as _pack
 from ..numerics.jit import jit
+from .base import Controller, Law
 from .lqr import linear_model
+from .registry import register
 
 N_STATES = 7  # at most the generalised plant's order (6 plant states + the accel. weight)
 N_M = 3  # measurements used: xs - xu, vs, PL
@@ -391,3 +393,18 @@ def initial_state(prm) -> np.ndarray:
 
 def state_scale(prm) -> np.ndarray:
     return np.full(N_STATES, STATE_SCALE)
+
+
+# --- registration (its design needs slycot, GPL: pip install "suspensionlab[hinf]") ---------
+
+register(Controller("hinf", "H-infinity output feedback (travel, vs, PL) on the linearised "
+                    "electrohydraulic plant (python-control hinfsyn)",
+                    Law("hinf", MEASURES, law, signals, N_WORK), STATE_NAMES, SIGNAL_NAMES, pack,
+                    initial_state, state_scale,
+                    source="Zhou, Doyle, Glover, Robust and Optimal Control, Prentice Hall 1996 "
+                    "(central H-infinity controller); SLICOT SB10AD via slycot; design model: "
+                    "eqs. 1-10 linearised at rest (the LQR's)",
+                    tuning="hinfsyn's optimal controller (checked) for the LQR's Bryson maxima "
+                    "(lqr_* params), a 20 Hz low-pass on the acceleration, the road and "
+                    "sensor-noise scales and a friction-sector and flow-gain uncertainty (hinf_* "
+                    "params; chosen on the arena's roads); order 6"), builtin=True)

@@ -26,9 +26,11 @@ import math
 
 import numpy as np
 
-from ..model.layout import LIN_K
-from ..model.params import ParameterError
+from ..model.layout import LIN_K, pack
+from ..model.params import ParameterError, Params
 from ..numerics.jit import jit
+from .base import Controller, Law
+from .registry import register
 
 N_STATES = 0
 N_WORK = 0
@@ -105,3 +107,28 @@ def initial_state(prm) -> np.ndarray:
 
 def state_scale(prm) -> np.ndarray:
     return np.zeros(0)
+
+
+# --- registration ----------------------------------------------------------------------------
+
+_DESIGNS: dict[Params, np.ndarray] = {}
+
+
+def parameter_pack(prm: Params) -> np.ndarray:
+    """The plant's vector with the LQR gain K of ``prm`` (designed once per parameter set)."""
+    p = pack(prm)
+    if prm not in _DESIGNS:
+        if len(_DESIGNS) > 256:
+            _DESIGNS.clear()
+        _DESIGNS[prm] = design(prm)
+    p[LIN_K:LIN_K + 6] = _DESIGNS[prm]
+    return p
+
+
+register(Controller("lqr", "LQR full-state feedback on the linearised electrohydraulic plant "
+                    "(python-control)", Law("lqr", MEASURES, law, signals, N_WORK), STATE_NAMES,
+                    SIGNAL_NAMES, parameter_pack, initial_state, state_scale,
+                    source="Hrovat, Automatica 33(10):1781-1817, 1997 (LQR active suspension "
+                    "survey); design model: eqs. 1-10 linearised at rest",
+                    tuning="Bryson's rule on body acceleration, travel, tire deflection and "
+                    "current (lqr_* params)"), builtin=True)

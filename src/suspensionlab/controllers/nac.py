@@ -17,9 +17,23 @@ import numpy as np
 
 from ..model.backstepping import control_law
 from ..model.landing_tire import landing_rate, road_holding_ratio, x9
-from ..model.layout import BETA_MAX, BETA_MIN, CH, CV, FILTERED, GAMMA2, MU_BETA, N_NODES, SIGMA2
+from ..model.layout import (
+    BETA_MAX,
+    BETA_MIN,
+    CH,
+    CV,
+    FILTERED,
+    GAMMA2,
+    MU_BETA,
+    N_NODES,
+    SIGMA2,
+    pack,
+)
+from ..model.params import Params
 from ..model.plant import tire_force
 from ..numerics.jit import jit
+from .base import Controller, Law
+from .registry import register
 
 # controller-state indices (relative to the controller's own states)
 XF, XL, W0, BETA_HAT = 0, 1, 2, 17
@@ -121,3 +135,52 @@ def initial_state(beta_hat0: float) -> np.ndarray:
     xc = np.zeros(N_STATES)
     xc[BETA_HAT] = beta_hat0
     return xc
+
+
+# --- registration: the NAC family (one law, five controllers) ---------------------------------
+
+PAPER = ("Al Aela, Kenne, Angue Mintsa, A Novel Adaptive and Nonlinear Electrohydraulic Active "
+         "Suspension Control System with Zero Dynamic Tire Liftoff, Machines 8(3):38, 2020, "
+         "doi:10.3390/machines8030038")
+PAPER_GAINS = ("c1..c4, Gamma_i, sigma_i, delta0, m1..m4, n1, n2 from the paper's Table 2; "
+               "kappa_st, kappa_Rh calibrated to the paper's claims (scripts/calibrate.py)")
+LAW = Law("nac", MEASURES, law, signals, N_WORK, project)
+
+
+def start(prm: Params) -> np.ndarray:
+    """The controller states at rest: beta_hat mid-range (assumed)."""
+    lo, hi = prm.beta_bounds
+    return initial_state(0.5 * (lo + hi))
+
+
+def scale(prm: Params) -> np.ndarray:
+    """Typical magnitudes of the controller states (tolerances, divergence limits)."""
+    s = np.full(N_STATES, 1e-3)
+    s[XF] = 0.01
+    s[BETA_HAT] = 1e-3 * prm.beta_bounds[1]
+    return s
+
+
+def _family(name: str, description: str, filtered: bool, fixed: dict, tuning: str,
+            landing: bool = True) -> None:
+    register(Controller(name, description, LAW, STATE_NAMES, SIGNAL_NAMES,
+                        lambda prm: pack(prm, filtered=filtered), start, scale,
+                        source=PAPER + ", eqs. 11-50 (the model documentation, sections 3-5)",
+                        tuning=tuning, fixed=fixed, needs_tire_damping=landing),
+             builtin=True)
+
+
+_family("nac", "NAC: nonlinear filter + landing tire + adaptive RBF backstepping", True, {},
+        PAPER_GAINS)
+_family("annc", "ANNC: the same adaptive backstepping without the filter (y = xs)", False, {},
+        PAPER_GAINS)
+_family("nac_noadapt", "NAC without adaptation (Gamma_i = 0: the networks stay at zero)", True,
+        {"Gamma2": 0.0, "Gamma3": 0.0, "Gamma4": 0.0}, PAPER_GAINS + "; Gamma_i = 0")
+_family("nac_nolanding", "NAC without the landing tire (kappa_Rh = 0)", True,
+        {"kappa_Rh": 0.0}, PAPER_GAINS + "; kappa_Rh = 0")
+_family("lk", "Lin-Kanellakopoulos nonlinear-filter backstepping: the travel-dependent filter, "
+        "no landing tire, no RBF networks, beta fixed at its nominal value", True,
+        {"kappa_Rh": 0.0, "Gamma2": 0.0, "Gamma3": 0.0, "Gamma4": 0.0, "mu_beta": 0.0},
+        "the NAC's c_i, delta0, m_i and kappa_st, so that the comparison isolates what the "
+        "landing tire and the networks add (Lin and Kanellakopoulos, IEEE Control Systems "
+        "17(3):45-59, 1997)")

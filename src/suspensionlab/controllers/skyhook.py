@@ -34,8 +34,26 @@ import math
 
 import numpy as np
 
-from ..model.layout import AP, BETA_E, C_GND, C_SKY, CD, CTP, K_A, K_P, KU_NOM, PS, RHO, TAU_V, VT
+from ..model.layout import (
+    AP,
+    BETA_E,
+    C_GND,
+    C_SKY,
+    CD,
+    CTP,
+    K_A,
+    K_P,
+    KU_NOM,
+    PS,
+    RHO,
+    TAU_V,
+    VT,
+    pack,
+)
+from ..model.params import Params
 from ..numerics.jit import jit
+from .base import Controller, Law
+from .registry import register
 
 N_STATES = 0
 N_WORK = 0
@@ -80,3 +98,33 @@ def initial_state(prm) -> np.ndarray:
 
 def state_scale(prm) -> np.ndarray:
     return np.zeros(0)
+
+
+# --- registration: skyhook, groundhook, hybrid -----------------------------------------------
+
+SOURCE = ("Karnopp, Crosby, Harwood, J. Eng. Ind. 96(2):619-626, 1974 (skyhook); Valasek et "
+          "al., Vehicle System Dynamics 28 suppl., 1997 (groundhook); force tracking after "
+          "Alleyne and Hedrick, IEEE TCST 3(1):94-101, 1995")
+TUNING = ("c_sky, c_gnd: fractions of the body and wheel modes' critical damping; k_p, k_a: the "
+          "inner loops an order faster than the body mode (params)")
+LAW = Law("skyhook", MEASURES, law, signals, N_WORK)
+
+
+def parameter_pack(prm: Params) -> np.ndarray:
+    """The plant's vector with the skyhook gains (Params fields c_sky, c_gnd, k_p, k_a)."""
+    p = pack(prm)
+    p[C_SKY], p[C_GND], p[K_P], p[K_A] = prm.c_sky, prm.c_gnd, prm.k_p, prm.k_a
+    p[KU_NOM] = 0.5 * (prm.Ku_min + prm.Ku_max)
+    return p
+
+
+def _family(name: str, description: str, fixed: dict) -> None:
+    register(Controller(name, description, LAW, STATE_NAMES, SIGNAL_NAMES, parameter_pack,
+                        initial_state, state_scale, source=SOURCE, tuning=TUNING, fixed=fixed),
+             builtin=True)
+
+
+_family("skyhook", "skyhook damper -c_sky vs realised through PL (Alleyne-Hedrick force "
+        "tracking)", {"c_gnd": 0.0})
+_family("groundhook", "groundhook damper +c_gnd vu realised through PL", {"c_sky": 0.0})
+_family("hybrid", "hybrid skyhook-groundhook -c_sky vs + c_gnd vu realised through PL", {})

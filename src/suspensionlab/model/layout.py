@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .gains import GAINS, MAX_GAINS
 from .params import ParameterError, Params
 
 # quarter car and actuator
@@ -90,4 +91,6 @@ TIRE_LINEAR = LIN_K + 6  # 1.0: tire_contact = "linear" (the tire may pull), 0.0
 # order n <= HINF_N_MAX linear controller, row-major
 HINF = TIRE_LINEAR + 1
 HINF_N_MAX = 8
-N_P_EXT = HINF + HINF_N_MAX * (HINF_N_MAX + 5) + 4
+# then the running controller's own gains (suspensionlab.model.gains): p[GAINS:GAINS + n]
+assert HINF + HINF_N_MAX * (HINF_N_MAX + 5) + 4 == GAINS, "gains.GAINS must follow HINF"
+N_P_EXT = GAINS + MAX_GAINS

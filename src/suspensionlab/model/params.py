@@ -41,6 +41,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from ..infra.checks import MAX_MESSAGE, cut, did_you_mean, one_line, show, show_path
+from .gains import GainError, check_gain, qualify
 
 LABELS = ("paper", "corrected", "assumed", "calibrated")
 
@@ -313,6 +314,10 @@ allowed range [1, 100000] (got -1.0)
                                     "H-infinity: relative valve-flow-gain uncertainty the "
                                     "design is robust to (eq. 9: the gain falls as PL rises)",
                                     ge=0, le=0.9)
+    # --- the gains of registered controllers that declare their own (model/gains.py) ---
+    gains: tuple[tuple[str, float], ...] = Field(
+        (), description="overrides of registered controllers' own gains, as sorted "
+        "(controller.gain, value) pairs; set them by name like any parameter")
 
     def __init__(self, /, **data: Any) -> None:
         refuse_unknown(data)
@@ -320,6 +325,28 @@ allowed range [1, 100000] (got -1.0)
             super().__init__(**data)
         except ValidationError as err:
             raise ParameterError(format_validation_error(err)) from None
+
+    @field_validator("gains", mode="before")
+    @classmethod
+    def _check_gains(cls, v: Any) -> Any:
+        items = v.items() if isinstance(v, Mapping) else v
+        if not isinstance(items, (list, tuple, type({}.items()))):
+            raise PydanticCustomError("gains", "must be (controller.gain, value) pairs, not "
+                                      "{kind}", {"kind": _kind(v)})
+        out = {}
+        for item in items:
+            if not (isinstance(item, (list, tuple)) and len(item) == 2
+                    and isinstance(item[0], str)):
+                raise PydanticCustomError("gains", "must be (controller.gain, value) pairs "
+                                          "(got {got})", {"got": show(item, 40)})
+            try:
+                name = qualify(item[0])
+                if name is None:
+                    raise GainError(f"unknown gain {item[0]!r}")
+                out[name] = check_gain(name, item[1])
+            except GainError as exc:
+                raise PydanticCustomError("gains", "{msg}", {"msg": str(exc)}) from None
+        return tuple(sorted(out.items()))
 
     @field_validator("rbf_range", "rbf_widths", mode="before")
     @classmethod
@@ -405,6 +432,8 @@ allowed range [1, 100000] (got -1.0)
         """One row per field: name, default, unit, label, description, allowed range."""
         rows = []
         for name, f in cls.model_fields.items():
+            if name == "gains":  # the controllers' own gains: their GainSet has the table
+                continue
             extra = f.json_schema_extra or {}
             rows.append({"name": name, "default": f.default, "unit": extra.get("unit", ""),
                          "label": extra.get("label", ""), "description": f.description or "",
@@ -450,6 +479,9 @@ def refuse_unknown(data: Mapping[Any, Any]) -> None:
     unknown = [k for k in data if not (isinstance(k, str) and k in fields)]
     if not unknown:
         return
+    unknown = [k for k in unknown if not (isinstance(k, str) and _is_gain(k))]
+    if not unknown:
+        return
     shown = []
     for k in unknown[:MAX_ERRORS]:
         shown.append(show(k, 60) + did_you_mean(k, fields))
@@ -471,6 +503,9 @@ def format_validation_error(err: ValidationError) -> str:
             continue
         where = str(loc[0]) + "".join(f"[{x}]" for x in loc[1:] if isinstance(x, int))
         msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "gains":  # the message names the gain, its range and the value
+            lines.append(cut(msg, 300))
+            continue
         if e["type"] == "extra_forbidden":  # Params() guards this; kept for model_validate
             msg = "unknown parameter (see `suspensionlab params` for the valid names)"
         else:
@@ -507,7 +542,27 @@ def make_params(overrides: Mapping[str, Any] | None = None,
     overrides = overrides or {}
     refuse_unknown(overrides)
     base = base or Params()
-    return type(base)(**{**base.model_dump(), **overrides})
+    fields = type(base).model_fields
+    own = {k: v for k, v in overrides.items() if k not in fields}
+    if not own:
+        return type(base)(**{**base.model_dump(), **overrides})
+    # a controller's own gain (model/gains.py): merged over the gains of base
+    try:
+        named = {qualify(k): v for k, v in own.items()}
+    except GainError as exc:
+        raise ParameterError(str(exc)) from None
+    rest = {k: v for k, v in overrides.items() if k in fields}
+    gains = {**dict(base.gains), **dict(rest.pop("gains", ())), **named}
+    return type(base)(**{**base.model_dump(), **rest, "gains": gains})
+
+
+def _is_gain(name: str) -> bool:
+    """Whether ``name`` is a gain of a registered controller (an ambiguous bare name counts:
+    :func:`make_params` then says which controllers have it)."""
+    try:
+        return qualify(name) is not None
+    except GainError:
+        return True
 
 
 def read_toml(path: Path, error: type[ValueError], what: str,

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numba
+import numpy as np
 from numba.core import config as _nb_config
 from numba.core.registry import CPUDispatcher
 
@@ -227,6 +228,60 @@ def jit(func: Callable | None = None, **kwargs: Any):
     return wrap(func) if func is not None else wrap
 
 
+def _digest_into(h: Any, obj: Any, seen: set[int]) -> None:
+    """Feed ``h`` with what ``obj`` compiles to: a function's bytecode, constants and, through
+    its global names, every function, dispatcher and constant it reads, recursively."""
+    if isinstance(obj, CPUDispatcher):
+        obj = obj.py_func
+    if isinstance(obj, types.FunctionType):
+        if id(obj) in seen:
+            h.update(b"<seen>" + obj.__qualname__.encode())
+            return
+        seen.add(id(obj))
+        h.update(obj.__qualname__.encode())
+        _digest_into(h, obj.__code__, seen)
+        for name in _global_names(obj.__code__):
+            if name in obj.__globals__:
+                h.update(name.encode())
+                _digest_into(h, obj.__globals__[name], seen)
+        for cell in obj.__closure__ or ():
+            _digest_into(h, cell.cell_contents, seen)
+    elif isinstance(obj, types.CodeType):
+        h.update(obj.co_code)
+        for c in obj.co_consts:
+            _digest_into(h, c, seen)
+    elif isinstance(obj, np.ndarray):
+        h.update(str((obj.dtype, obj.shape)).encode() + obj.tobytes())
+    elif isinstance(obj, (tuple, list)):
+        for x in obj:
+            _digest_into(h, x, seen)
+    elif isinstance(obj, (int, float, complex, str, bytes, bool, type(None))):
+        h.update(repr(obj).encode())
+    elif isinstance(obj, types.ModuleType):
+        h.update(obj.__name__.encode())
+    else:  # anything else Numba can read as a global (a type, an enum...): its name
+        h.update(type(obj).__qualname__.encode())
+
+
+def _global_names(code: types.CodeType) -> list[str]:
+    names = list(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            names += _global_names(c)
+    return names
+
+
+def code_digest(*objs: Any) -> str:
+    """A short hash of the code ``objs`` compile to (functions and dispatchers followed through
+    the globals they read; constants by value). Two calls agree if and only if the compiled
+    code would be the same, up to hash collisions and objects hashed by type name."""
+    h = hashlib.sha256()
+    seen: set[int] = set()
+    for o in objs:
+        _digest_into(h, o, seen)
+    return h.hexdigest()[:12]
+
+
 def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
                inline: bool = False, **bindings: Any):
     """Compile a copy of ``template`` with some global names bound to other objects.
@@ -234,9 +289,16 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     This is how one integrator source serves every system: the integrator calls a global
     ``RHS``; each system gets its own cached copy with ``RHS`` bound to its right-hand side.
     A dispatcher passed as an argument would defeat Numba's cache (its type is the object).
+
+    Numba's on-disk cache knows a function by its source file and qualified name, and its
+    index checks only the template's own bytecode, not what the bound names compile to. The
+    name therefore ends with :func:`code_digest` of the bindings: a changed law (a user's,
+    from a file outside the package) or a changed gain layout is never served from a stale
+    compile.
     """
     g = dict(template.__globals__)
     g.update(bindings)
+    name = f"{name}_{code_digest(*(bindings[k] for k in sorted(bindings)), sorted(bindings))}"
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__

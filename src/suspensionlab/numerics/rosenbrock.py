@@ -372,8 +372,8 @@ def _kernel(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                JAC_EVERY, n_work)
 
 
-_ROS: dict[str, object] = {}
-_KERNEL: dict[str, object] = {}
+_ROS: dict[object, object] = {}
+_KERNEL: dict[object, object] = {}
 
 
 def bind(template, name: str, rhs, cache: bool = True):
@@ -391,17 +391,17 @@ def compiled(comp):
     """The ROS34PW2 integrator of one system (an engine ``Compiled``), compiled once:
     ``(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, jidx, jac_every,
     n_work)``."""
-    if comp.name not in _ROS:
-        _ROS[comp.name] = bind(_ros34pw2, comp.name, comp.rhs)
-    return _ROS[comp.name]
+    if comp not in _ROS:
+        _ROS[comp] = bind(_ros34pw2, comp.name, comp.rhs)
+    return _ROS[comp]
 
 
 def kernel(comp):
     """ROS34PW2 of one system with the signature of the engine's ``dopri5``."""
-    if comp.name not in _KERNEL:
-        _KERNEL[comp.name] = specialise(_kernel, f"ros_kernel_{comp.name}",
+    if comp not in _KERNEL:  # keyed by the system's compiled loop, not its name
+        _KERNEL[comp] = specialise(_kernel, f"ros_kernel_{comp.name}",
                                         ROS=compiled(comp))
-    return _KERNEL[comp.name]
+    return _KERNEL[comp]
 
 
 # ---------------------------------------------------------------------------------------
@@ -610,12 +610,12 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     return out, OK, t, x, stats
 
 
-_HYB: dict[str, object] = {}
+_HYB: dict[object, object] = {}
 
 
 def hybrid(comp):
     """The switching DP5(4) / ROS34PW2 kernel of one system (``method="auto"``; the dopri5
     signature)."""
-    if comp.name not in _HYB:
-        _HYB[comp.name] = bind(_hybrid, comp.name, comp.rhs)
-    return _HYB[comp.name]
+    if comp not in _HYB:
+        _HYB[comp] = bind(_hybrid, comp.name, comp.rhs)
+    return _HYB[comp]

@@ -86,11 +86,12 @@ def _batch_template(X0, P, road, t_out, bps, rtol, ATOL, XLIM, h_max, h_min, max
 DOPRI = None  # bound per system by specialise
 OUTPUTS_ON_GRID = None
 
-_BATCH: dict[str, Any] = {}
+_BATCH: dict[tuple[Any, str], Any] = {}
 
 
 def _compiled_batch(sysm: System, method: str = "dopri5"):
-    key = sysm.compiled.name if method == "dopri5" else f"{sysm.compiled.name}_{method}"
+    name = sysm.compiled.name if method == "dopri5" else f"{sysm.compiled.name}_{method}"
+    key = (sysm.compiled, method)  # the compiled loop itself, not its name
     if key not in _BATCH:
         if method != "dopri5":  # the very kernel simulate(method=...) calls
 
@@ -98,7 +99,7 @@ def _compiled_batch(sysm: System, method: str = "dopri5"):
                     else rosenbrock.hybrid(sysm.compiled))
         else:
             kern = sysm.compiled.dopri5
-        _BATCH[key] = specialise(_batch_template, f"batch_{key}", parallel=True, DOPRI=kern,
+        _BATCH[key] = specialise(_batch_template, f"batch_{name}", parallel=True, DOPRI=kern,
                                  OUTPUTS_ON_GRID=sysm.compiled.outputs_on_grid)
     return _BATCH[key]
 
@@ -228,8 +229,10 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     for v in vlist:
         sysm.check_overrides(v)
     prms = [sysm.effective(pr) for pr in validate_variants(vlist, base)]
-    if sysm.is_controller and any(pr.Ct <= 0 for pr in prms):
-        raise ValueError("Ct must be > 0 N s/m for the NAC/ANNC (eq. 13 divides by it)")
+    if (sysm.controller is not None and sysm.controller.needs_tire_damping
+            and any(pr.Ct <= 0 for pr in prms)):
+        raise ValueError(f"Ct must be > 0 N s/m for the {sysm.name}: the landing tire "
+                         "(eq. 13) divides by it")
     t_out = output_grid(t_end, dt_out)
     bps = rd.breakpoints(float(t_out[-1]))
     # simulate's step-count check; the stability limit of each variant's loop is not

@@ -253,10 +253,10 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     return rec[:k_out], out[:k_out], u_all, ucmd_all, 0, n, n * ts, x, steps
 
 
-_HW_LOOPS: dict[str, object] = {}
+_HW_LOOPS: dict[object, object] = {}
 
 
-_CTRL_STEPS: dict[str, object] = {}
+_CTRL_STEPS: dict[object, object] = {}
 
 
 def _bindings(law) -> dict:
@@ -266,19 +266,19 @@ def _bindings(law) -> dict:
 def controller_stepper(law):
     """``step(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt) -> u``: one sample of a controller
     law (:func:`_ctrl_step_template`), compiled and cached per law name."""
-    if law.name not in _CTRL_STEPS:
-        _CTRL_STEPS[law.name] = specialise(_ctrl_step_template, f"ctrl_step_{law.name}",
+    if law not in _CTRL_STEPS:  # keyed by the law: one registered again gets its own
+        _CTRL_STEPS[law] = specialise(_ctrl_step_template, f"ctrl_step_{law.name}",
                                            **_bindings(law))
-    return _CTRL_STEPS[law.name]
+    return _CTRL_STEPS[law]
 
 
 def _hw_loop(law):
     """The ECU loop compiled for one controller law (cached per law name)."""
-    if law.name not in _HW_LOOPS:
-        _HW_LOOPS[law.name] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
+    if law not in _HW_LOOPS:
+        _HW_LOOPS[law] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
                                          CTRL_STEP=controller_stepper(law),
                                          PLANT_DOPRI=OPEN_LOOP.dopri5, **_bindings(law))
-    return _HW_LOOPS[law.name]
+    return _HW_LOOPS[law]
 
 
 controller_step = specialise(

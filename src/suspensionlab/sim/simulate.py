@@ -161,9 +161,9 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     prm = sysm.effective(prm)  # the values an ablation fixes (e.g. nac_noadapt: Gamma_i = 0)
     rd = resolve_road(case, road)
     road_note = road_end_note(rd, t_end)
-    if sysm.is_controller and prm.Ct <= 0:
-        raise ValueError("Ct must be > 0 N s/m for the NAC/ANNC: the landing tire (eq. 13) "
-                         "divides by it")
+    if sysm.controller is not None and sysm.controller.needs_tire_damping and prm.Ct <= 0:
+        raise ValueError(f"Ct must be > 0 N s/m for the {sysm.name}: the landing tire "
+                         "(eq. 13) divides by it")
     n_signals = sysm.n_states + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)
     atol, xlim = sysm.tolerances(prm, rtol, atol_scale)

@@ -5,13 +5,15 @@ right-hand side plugged into the same integrators; :data:`SYSTEMS` lists them al
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, Controller
-from ..controllers.base import BASE_OUTPUTS, N_MEAS
+from ..controllers.base import BASE_OUTPUTS, N_MEAS, Controller, Law
+from ..controllers.registry import get as get_controller
+from ..controllers.registry import names as controller_names
+from ..infra.checks import did_you_mean
 from ..model import passive
 from ..model.layout import pack
 from ..model.params import ParameterError, Params
@@ -85,18 +87,19 @@ def effective_params(ctrl: Controller | None, prm: Params) -> Params:
     return prm.replace(**fixed)
 
 
-_COMPILED: dict[str, Compiled] = {}
+_COMPILED: dict[Law, Compiled] = {}
 
 
 def _compiled(ctrl: Controller) -> Compiled:
-    """One compiled loop per law (the NAC family shares one)."""
-    name = ctrl.law.name
-    if name not in _COMPILED:
-        rhs, outputs = ctrl.law.loop()
+    """One compiled loop per law (the NAC family shares one; a law registered again under
+    the same name gets its own)."""
+    law = ctrl.law
+    if law not in _COMPILED:
+        rhs, outputs = law.loop()
         # "closed_loop" keeps the NAC's historical name (batch and cache keys use it)
-        _COMPILED[name] = Compiled("closed_loop" if name == "nac" else f"loop_{name}", rhs,
-                                   outputs)
-    return _COMPILED[name]
+        _COMPILED[law] = Compiled("closed_loop" if law.name == "nac" else f"loop_{law.name}",
+                                  rhs, outputs)
+    return _COMPILED[law]
 
 
 def controlled_system(ctrl: Controller) -> System:
@@ -105,23 +108,53 @@ def controlled_system(ctrl: Controller) -> System:
     return System(
         ctrl.name, ctrl.description, PLANT_STATES + ctrl.state_names,
         BASE_OUTPUTS + ctrl.signal_names, _compiled(ctrl),
-        lambda prm, c=ctrl: c.pack(effective_params(c, prm)),
+        lambda prm, c=ctrl: c.parameter_vector(effective_params(c, prm)),
         lambda prm, c=ctrl: np.concatenate((np.zeros(N_PLANT), c.initial_state(prm))),
         lambda prm, c=ctrl: np.concatenate((plant_scale(prm), c.state_scale(prm))),
         True, N_MEAS + max(1, ctrl.law.n_work), ctrl)
 
 
-SYSTEMS: dict[str, System] = {"passive": _passive_system(),
-                              **{n: controlled_system(c) for n, c in CONTROLLERS.items()}}
+PASSIVE = _passive_system()
+_SYSTEMS: dict[Controller, System] = {}
+
+
+def system_names() -> tuple[str, ...]:
+    """Every system a run can name: ``passive`` and each registered controller."""
+    return ("passive", *controller_names())
 
 
 def get_system(name: str) -> System:
-    """The system ``name`` (case-insensitive); a clear error for an unknown one."""
+    """The system ``name`` (case-insensitive), read from the controller registry when called;
+    a clear error for an unknown one."""
     if not isinstance(name, str):
-        raise TypeError(f"system must be a string naming one of {', '.join(sorted(SYSTEMS))} "
+        raise TypeError(f"system must be a string naming one of {', '.join(system_names())} "
                         f"(got {type(name).__name__})")
+    if name.lower() == "passive":
+        return PASSIVE
     try:
-        return SYSTEMS[name.lower()]
-    except KeyError:
-        raise ValueError(f"unknown system {name!r}; choose one of "
-                         f"{', '.join(sorted(SYSTEMS))}") from None
+        ctrl = get_controller(name)
+    except ValueError:
+        raise ValueError(f"unknown system {name!r}{did_you_mean(name, system_names())}; "
+                         f"choose one of {', '.join(sorted(system_names()))}") from None
+    if ctrl not in _SYSTEMS:
+        _SYSTEMS[ctrl] = controlled_system(ctrl)
+    return _SYSTEMS[ctrl]
+
+
+class _Systems(Mapping[str, System]):
+    """Every system by name, read from the registry at each access (read-only)."""
+
+    def __getitem__(self, name: str) -> System:
+        if not isinstance(name, str) or name.lower() not in system_names():
+            raise KeyError(name)
+        return get_system(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(system_names())
+
+    def __len__(self) -> int:
+        return len(system_names())
+
+
+#: Every system by name: a live, read-only view of the registry (plus ``passive``).
+SYSTEMS: Mapping[str, System] = _Systems()

@@ -23,11 +23,13 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import pandas as pd
 
 from .. import presets
+from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
 from ..infra.parallel import process_pool
 from ..model.params import Params
@@ -117,7 +119,7 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
         rows = [_job(j) for j in jobs]
     else:
         with process_pool(workers) as ex:
-            rows = list(ex.map(_job, jobs))
+            rows = list(ex.map(partial(run_registered, snapshot(), _job), jobs))
     df = pd.DataFrame(rows)
     pas = df[df.system == "passive"].set_index(["road", "rate_hz"])
     for key in ("aw_rms", "tire_load_rms"):

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 
 from ..api import simulate
+from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
 from ..infra.parallel import connect, process_pool
 from ..model.params import Params
@@ -440,7 +441,9 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
 
         client = connect(scheduler)
         try:
-            futs = [client.submit(_run_chunk, c, pure=False) for c in chunks]
+            snap = snapshot()  # controllers registered outside the package travel with the work
+            futs = [client.submit(run_registered, snap, _run_chunk, c, pure=False)
+                    for c in chunks]
             for fut in as_completed(futs, loop=client.loop):
                 finished(fut.result())
         finally:
@@ -453,7 +456,9 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
 
 
         with process_pool(workers) as ex:
-            for fut in completed([ex.submit(_run_chunk, c) for c in chunks]):
+            snap = snapshot()
+            for fut in completed([ex.submit(run_registered, snap, _run_chunk, c)
+                                  for c in chunks]):
                 finished(fut.result())
 
     df = pd.DataFrame(rows)

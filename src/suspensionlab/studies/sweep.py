@@ -86,6 +86,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
+from ..controllers.registry import run_registered, snapshot
 from ..figures.run import plt, save_both
 from ..infra import outdir
 from ..infra.checks import SpecError
@@ -780,7 +781,9 @@ def _run_on_dask(todo, task, record, workers, client, prefix: str = "chunk") -> 
         client = Client(own, set_as_default=False)
     try:
         # one Numba thread per single-threaded Dask worker: no oversubscription
-        futs = {client.submit(run_chunk, *task(i), 1, key=f"{prefix}-{i}", retries=3): i
+        snap = snapshot()  # controllers registered outside the package travel with the work
+        futs = {client.submit(run_registered, snap, run_chunk, *task(i), 1,
+                              key=f"{prefix}-{i}", retries=3): i
                 for i in todo}
         for fut in as_completed(futs, loop=client.loop):
             i = futs[fut]

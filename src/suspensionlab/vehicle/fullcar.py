@@ -269,13 +269,14 @@ _CACHE: dict[str, tuple] = {}
 def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signals=None,
                   mask=None, nc: int = 0, n_sig: int = 0, n_work: int = 0,
                   passive: bool = False):
-    """(rhs, outputs) of one full-car system, compiled and cached once per name.
+    """(rhs, outputs) of one full-car system, compiled and cached once per name and law.
 
     A registered law (``law``, ``signals``) is wrapped so that it sees its corner only; a
     full-car law (``corner_u``, ``corner_signals``) also gets the body state and header.
     """
-    if name in _CACHE:
-        return _CACHE[name]
+    key = (name, law, signals, corner_u, corner_signals, passive)
+    if key in _CACHE:
+        return _CACHE[key]
     if passive:
         core = specialise(_passive_core, f"fc_core_{name}")
         n_wk = 1
@@ -289,8 +290,8 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
                           CORNER_SIGNALS=corner_signals, MEASURED=mask, NC=nc, N_SIG=n_sig)
     rhs = specialise(_rhs, f"fc_rhs_{name}", CORE=core)
     outputs = specialise(_outputs, f"fc_outputs_{name}", CORE=core, N_WK=n_wk)
-    _CACHE[name] = (rhs, outputs, n_wk)
-    return _CACHE[name]
+    _CACHE[key] = (rhs, outputs, n_wk)
+    return _CACHE[key]
 
 
 def distribution(positions) -> np.ndarray:

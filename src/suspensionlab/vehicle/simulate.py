@@ -9,14 +9,15 @@ skyhook forces to the corners (docs/vehicle.md eq. V7).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, Controller
-from ..controllers.base import MEASURABLE
+from ..controllers.base import MEASURABLE, Controller
+from ..controllers.registry import get as get_controller
+from ..controllers.registry import names as controller_names
 from ..controllers.skyhook import SIGNAL_NAMES as SKY_SIGNALS
 from ..infra.checks import check_choice
 from ..model.layout import pack
@@ -159,7 +160,7 @@ def _controlled(ctrl: Controller) -> FullCarSystem:
         BODY_STATES + corner_names(("xu", "vu", "PL", "Av")) + corner_names(ctrl.state_names),
         BODY_OUTPUTS + corner_names(CORNER_OUTPUTS + ctrl.signal_names),
         _compiled(f"fullcar_{name}", rhs, outputs),
-        lambda prm, c=ctrl: c.pack(effective_params(c, prm)), ctrl.initial_state,
+        lambda prm, c=ctrl: c.parameter_vector(effective_params(c, prm)), ctrl.initial_state,
         ctrl.state_scale, 4, len(ctrl.state_names), n_wk, ctrl.name, ctrl)
 
 
@@ -168,7 +169,7 @@ def _modal_sky() -> FullCarSystem:
     rhs, outputs, n_wk = compiled_pair(MODAL_SKY, corner_u=modal_sky_u,
                                        corner_signals=modal_sky_signals, mask=mask, nc=0,
                                        n_sig=len(SKY_SIGNALS), n_work=0)
-    sky = CONTROLLERS["skyhook"]
+    sky = get_controller("skyhook")
     return FullCarSystem(
         MODAL_SKY, "modal skyhook on heave, pitch and roll (body rates from an IMU), the "
         "corner forces tracked through PL as the quarter-car skyhook",
@@ -178,19 +179,40 @@ def _modal_sky() -> FullCarSystem:
         lambda prm: np.zeros(0), lambda prm: np.zeros(0), 4, 0, n_wk, "skyhook", None)
 
 
-_COMPILED: dict[str, Compiled] = {}
+_COMPILED: dict[tuple[str, Any], Compiled] = {}
 
 
 def _compiled(name: str, rhs, outputs) -> Compiled:
-    if name not in _COMPILED:
-        _COMPILED[name] = Compiled(name, rhs, outputs)
-    return _COMPILED[name]
+    if (name, rhs) not in _COMPILED:
+        _COMPILED[name, rhs] = Compiled(name, rhs, outputs)
+    return _COMPILED[name, rhs]
 
 
-_SYSTEMS: dict[str, FullCarSystem] = {}
-SYSTEM_NAMES = ("passive", *CONTROLLERS, MODAL_SKY)
+_SYSTEMS: dict[Any, FullCarSystem] = {}
+
+
+class _Names(Sequence[str]):
+    """The full-car systems' names, read from the controller registry at each access."""
+
+    def _names(self) -> tuple[str, ...]:
+        return ("passive", *controller_names(), MODAL_SKY)
+
+    def __getitem__(self, i):
+        return self._names()[i]
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __repr__(self) -> str:
+        return repr(self._names())
+
+
+SYSTEM_NAMES: Sequence[str] = _Names()
 """Every full-car system: the passive car, each registered controller per corner and the
-modal skyhook."""
+modal skyhook (a live, read-only view of the registry)."""
 
 
 def get_full_system(name: str) -> FullCarSystem:
@@ -202,10 +224,14 @@ def get_full_system(name: str) -> FullCarSystem:
     if key not in SYSTEM_NAMES:
         raise ValueError(f"unknown full-car system {name!r}; choose one of "
                          f"{', '.join(SYSTEM_NAMES)}")
-    if key not in _SYSTEMS:
-        _SYSTEMS[key] = (_passive() if key == "passive" else _modal_sky() if key == MODAL_SKY
-                         else _controlled(CONTROLLERS[key]))
-    return _SYSTEMS[key]
+    if key in ("passive", MODAL_SKY):
+        if key not in _SYSTEMS:
+            _SYSTEMS[key] = _passive() if key == "passive" else _modal_sky()
+        return _SYSTEMS[key]
+    ctrl = get_controller(key)
+    if ctrl not in _SYSTEMS:  # keyed by the controller: one registered again is rebuilt
+        _SYSTEMS[ctrl] = _controlled(ctrl)
+    return _SYSTEMS[ctrl]
 
 
 def resolve_road4(case: int | None, road: Road | Road4 | None) -> Road4:
@@ -274,10 +300,10 @@ def simulate_full(system: str = "passive", case: int | None = None,
                          "(bound them with max_step)")
     fc = sysm.effective(resolve_fullcar_params(params))
     rd = resolve_road4(case, road)
-    if sysm.controller is not None and sysm.controller.law.name == "nac":
+    if sysm.controller is not None and sysm.controller.needs_tire_damping:
         for w, p in zip(CORNERS, fc.corners):
             if p.Ct <= 0:
-                raise ValueError(f"{w}: Ct must be > 0 N s/m for the NAC family: the landing "
+                raise ValueError(f"{w}: Ct must be > 0 N s/m for the {sysm.name}: the landing "
                                  "tire (eq. 13) divides by it")
     n_signals = len(sysm.state_names) + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ...api import simulate
+from ...controllers.registry import run_registered, snapshot
 from ...infra.parallel import connect, process_pool
 from ...model.params import Params
 from ...model.valve import rated_current_mA
@@ -137,10 +138,6 @@ def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
     return row
 
 
-def _run(args: tuple[Job, Params | None]) -> dict[str, Any]:
-    return run_job(*args)
-
-
 def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
             roads: Sequence[str] | str = DEFAULT_ROADS, seeds: int = 1,
             budgets: Sequence[str] | str = BUDGETS, params: Params | dict | None = None,
@@ -213,7 +210,9 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
 
         client = connect(scheduler)
         try:
-            futs = {client.submit(run_job, j, prm, pure=False): i for i, j in enumerate(jobs)}
+            snap = snapshot()  # controllers registered outside the package travel with the work
+            futs = {client.submit(run_registered, snap, run_job, j, prm, pure=False): i
+                    for i, j in enumerate(jobs)}
             for fut in as_completed(futs, loop=client.loop):
                 finished(futs[fut], fut.result())
         finally:
@@ -226,7 +225,9 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
 
 
         with process_pool(workers) as ex:
-            futs = {ex.submit(_run, (j, prm)): i for i, j in enumerate(jobs)}
+            snap = snapshot()
+            futs = {ex.submit(run_registered, snap, run_job, j, prm): i
+                    for i, j in enumerate(jobs)}
             for fut in completed(futs):
                 finished(futs[fut], fut.result())
     df = pd.DataFrame(rows)

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ...api import simulate
+from ...controllers.registry import run_registered, snapshot
 from ...hardware import Hardware
 from ...infra import outdir
 from ...infra.checks import SpecError
@@ -415,11 +416,13 @@ class _Evaluator:
 
     def map(self, jobs: list[dict[str, float]]) -> list[dict[str, Any]]:
         if self.client is not None:
-            futs = [self.client.submit(_evaluate_job, self.spec_json, p, pure=False)
+            futs = [self.client.submit(run_registered, snapshot(), _evaluate_job, self.spec_json, p,
+                                       pure=False)
                     for p in jobs]
             return self.client.gather(futs)
         if self.pool is not None:
-            futs = [self.pool.submit(_evaluate_job, self.spec_json, p) for p in jobs]
+            futs = [self.pool.submit(run_registered, snapshot(), _evaluate_job, self.spec_json, p)
+                    for p in jobs]
             return [f.result() for f in futs]
         return [_evaluate_job(self.spec_json, p) for p in jobs]
 

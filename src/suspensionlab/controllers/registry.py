@@ -1,0 +1,276 @@
+"""The controller registry: every controller a run can close the loop with, read when used.
+
+:func:`register` adds a controller, built in or defined outside the package; every runner
+(``simulate``, ``simulate_batch``, ``simulate_sampled`` and the hardware presets, ``compare``,
+``sweep``, ``tune``, the full car per corner, the gymnasium policies) looks the name up at call
+time, so a controller registered after import is found everywhere. A pip-installed plugin
+registers itself through the entry-point group :data:`ENTRY_POINT_GROUP`, loaded the first
+time a name is looked up (like ``gymnasium.register``'s plugins).
+
+Work sent to other processes carries the controllers registered outside the package with it
+(:func:`snapshot`, :func:`run_registered`), so a pool started with ``spawn`` or a Dask
+cluster knows them too.
+
+The law's calling convention (docs/controllers.md has a worked example)::
+
+    u = law(t, y, xc, p, dxc, wk)       # valve current, mA; writes dxc = d xc / dt
+
+- ``t``: time, s;
+- ``y``: the eight measurable signals ``xs, vs, xu, vu, PL, Av, xr, vr`` (SI: m, m/s, Pa,
+  m^2); those the controller does not declare in ``measures`` are NaN;
+- ``xc``: the controller's own states (read only), ``dxc``: their derivatives (write all);
+- ``p``: the parameter vector: the plant's entries (:mod:`suspensionlab.model.layout`) and
+  the controller's own gains at ``p[Gains.index(name)]``;
+- ``wk``: scratch of ``n_work`` floats (the hot path allocates nothing).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import warnings
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+import numpy as np
+
+from ..infra.checks import did_you_mean, shown
+from ..model.gains import GainError, GainSet, declare, withdraw
+from ..model.layout import pack as plant_pack
+from ..model.params import Params
+from .base import MEASURABLE, Controller, Law, no_projection, no_signals
+
+__all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "ENTRY_POINT_GROUP",
+           "snapshot", "restore", "run_registered", "is_builtin"]
+
+#: The entry-point group of controller plugins. Each entry point names a :class:`Controller`,
+#: or a callable that registers its controllers (and may return one to register).
+ENTRY_POINT_GROUP = "suspensionlab.controllers"
+
+_REGISTRY: dict[str, Controller] = {}
+_BUILTIN: set[str] = set()
+_PLUGINS_LOADED = False
+_RESERVED = ("passive", "skyhook_modal")
+
+
+def _check_name(name: Any) -> str:
+    if not isinstance(name, str) or not name.isidentifier() or name != name.lower():
+        raise ValueError(f"controller name must be a lower-case identifier such as "
+                         f"'pressure_skyhook' (got {shown(name)})")
+    if name in _RESERVED:
+        raise ValueError(f"controller name {name!r} is taken by a built-in system")
+    return name
+
+
+def register(controller: Controller | str, law: Any = None, *, measures: tuple[str, ...] = (),
+             description: str = "", source: str = "", tuning: str = "",
+             gains: type[GainSet] | None = None, states: tuple[str, ...] = (),
+             signals: tuple[str, ...] = (), signal_law: Any = None, n_work: int = 0,
+             initial_state: Callable[[Params], np.ndarray] | None = None,
+             state_scale: Callable[[Params], np.ndarray] | None = None,
+             pack: Callable[[Params], np.ndarray] | None = None, project: Any = None,
+             fixed: Mapping[str, Any] | None = None, needs_tire_damping: bool = False,
+             replace: bool = False, builtin: bool = False) -> Controller:
+    """Register a controller under its name; return it.
+
+    Parameters
+    ----------
+    controller : Controller or str
+        A :class:`Controller`, or the name of the one the other arguments describe (a
+        lower-case identifier, e.g. ``"pressure_skyhook"``).
+    law : numba dispatcher
+        The compiled law ``u = law(t, y, xc, p, dxc, wk)`` (module docstring): valve
+        current in mA. Compile it with ``numba.njit`` or :func:`suspensionlab.numerics.jit.jit`.
+    measures : tuple of str
+        The signals the law reads, from ``xs, vs, xu, vu, PL, Av, xr, vr``; the others reach
+        it as NaN, so a law that computes with an undeclared signal fails loudly.
+    description : str
+        One line for tables and ``--help``.
+    source : str
+        The reference of the law's equations.
+    tuning : str
+        How the gains were chosen.
+    gains : GainSet subclass, optional
+        The controller's own gains (:mod:`suspensionlab.model.gains`), overridable with
+        ``params={"name": value}`` like any parameter. Their names may not be fields of
+        :class:`~suspensionlab.model.params.Params`.
+    states : tuple of str
+        Names of the controller's own states ``xc``.
+    signals : tuple of str
+        Names of the extra signals ``signal_law`` writes into each run's results.
+    signal_law : numba dispatcher, optional
+        ``signal_law(t, y, xc, dxc, p, wk, out)`` writes ``len(signals)`` values into
+        ``out``; required when ``signals`` is not empty.
+    n_work : int
+        Floats of scratch the law needs in ``wk``.
+    initial_state, state_scale : callable(Params) -> ndarray, optional
+        The states at rest (default zeros) and their typical magnitude (for tolerances and
+        divergence limits; default 1 per state).
+    pack : callable(Params) -> ndarray, optional
+        The parameter vector before the gains (default
+        :func:`suspensionlab.model.layout.pack`).
+    project : numba dispatcher, optional
+        ``project(xc, p)``: keeps the states in their set after a discrete-time update.
+    fixed : mapping, optional
+        Parameter values the controller imposes (an ablation).
+    needs_tire_damping : bool
+        The law divides by the tire damping Ct (the landing tire, eq. 13): Ct = 0 is refused.
+    replace : bool
+        Allow replacing a controller registered under the same name.
+    builtin : bool
+        For the package's own controllers: not sent to other processes (they register on
+        import there too).
+
+    Returns
+    -------
+    Controller
+        The registered controller.
+
+    Raises
+    ------
+    ValueError
+        A bad name, a name already taken (without ``replace``), an unknown signal, or gains
+        whose names clash with the plant's parameters.
+    TypeError
+        A law that is not a compiled function.
+    """
+    if isinstance(controller, Controller):
+        if law is not None:
+            raise TypeError("register(Controller) takes no law: it is in the Controller")
+        ctrl = controller
+    else:
+        name = _check_name(controller)
+        if law is None or not hasattr(law, "py_func"):
+            raise TypeError(f"{name}: law must be a compiled function (numba.njit), got "
+                            f"{shown(law)}")
+        if signals and signal_law is None:
+            raise ValueError(f"{name}: signals {signals} need a signal_law that writes them")
+        n_states = len(states)
+        x0 = initial_state or (lambda prm, n=n_states: np.zeros(n))
+        scale = state_scale or (lambda prm, n=n_states: np.ones(n))
+        ctrl = Controller(
+            name, description or name, Law(name, tuple(measures), law,
+                                           signal_law or no_signals, int(n_work),
+                                           project or no_projection),
+            tuple(states), tuple(signals), pack or plant_pack, x0, scale, source, tuning,
+            dict(fixed or {}), gains, bool(needs_tire_damping))
+    name = _check_name(ctrl.name)
+    bad = [m for m in ctrl.measures if m not in MEASURABLE]
+    if bad:
+        raise ValueError(f"{name}: cannot measure {bad}; choose from {MEASURABLE}")
+    if name in _REGISTRY and not replace and _REGISTRY[name] is not ctrl:
+        raise ValueError(f"a controller {name!r} is registered already; pass replace=True "
+                         "to replace it")
+    if ctrl.gains is not None:
+        clash = sorted(set(ctrl.gains.model_fields) & set(Params.model_fields))
+        if clash:
+            raise ValueError(f"{name}: gain names {clash} are parameters of the plant; "
+                             "rename them (e.g. prefix the controller's name)")
+        try:
+            declare(name, ctrl.gains)
+        except GainError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+    else:
+        withdraw(name)
+    _REGISTRY[name] = ctrl
+    if builtin:
+        _BUILTIN.add(name)
+    else:
+        _BUILTIN.discard(name)
+    return ctrl
+
+
+def unregister(name: str) -> None:
+    """Remove a controller registered outside the package (built-ins stay)."""
+    if name in _BUILTIN:
+        raise ValueError(f"{name!r} is a built-in controller and cannot be removed")
+    if name not in _REGISTRY:
+        raise ValueError(f"no controller {name!r} is registered")
+    del _REGISTRY[name]
+    withdraw(name)
+
+
+def _load_plugins() -> None:
+    global _PLUGINS_LOADED
+    if _PLUGINS_LOADED:
+        return
+    _PLUGINS_LOADED = True
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+            if callable(obj) and not isinstance(obj, Controller):
+                obj = obj()
+            if isinstance(obj, Controller):
+                register(obj, replace=True)
+        except Exception as exc:  # a broken plugin is named, not fatal to the others
+            warnings.warn(f"suspensionlab: controller plugin {ep.name!r} ({ep.value}) "
+                          f"failed to load: {type(exc).__name__}: {exc}", RuntimeWarning,
+                          stacklevel=2)
+
+
+def names() -> tuple[str, ...]:
+    """The registered controllers' names, built-ins first, in registration order."""
+    _load_plugins()
+    return tuple(_REGISTRY)
+
+
+def get(name: str) -> Controller:
+    """The registered controller ``name`` (case-insensitive); a clear error for an unknown
+    one."""
+    if not isinstance(name, str):
+        raise TypeError(f"controller name must be a string (got {type(name).__name__})")
+    key = name.lower()
+    if key not in _REGISTRY:
+        _load_plugins()
+    try:
+        return _REGISTRY[key]
+    except KeyError:
+        raise ValueError(f"unknown controller {name!r}{did_you_mean(name, _REGISTRY)}; "
+                         f"choose one of {', '.join(sorted(_REGISTRY))}") from None
+
+
+def is_builtin(name: str) -> bool:
+    """Whether ``name`` is one of the package's own controllers."""
+    return name in _BUILTIN
+
+
+class _Registered(Mapping[str, Controller]):
+    """The registry as a read-only mapping, read at each access (register() to add)."""
+
+    def __getitem__(self, name: str) -> Controller:
+        if not isinstance(name, str) or name.lower() not in names():
+            raise KeyError(name)
+        return _REGISTRY[name.lower()]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(names())
+
+    def __len__(self) -> int:
+        return len(names())
+
+    def __repr__(self) -> str:
+        return f"CONTROLLERS({', '.join(names())})"
+
+
+#: Every registered controller by name, read when used (a live, read-only view).
+CONTROLLERS: Mapping[str, Controller] = _Registered()
+
+
+def snapshot() -> tuple[Controller, ...]:
+    """The controllers registered outside the package, for work sent to other processes."""
+    _load_plugins()
+    return tuple(c for n, c in _REGISTRY.items() if n not in _BUILTIN)
+
+
+def restore(controllers: tuple[Controller, ...]) -> None:
+    """Register in this process the controllers of a :func:`snapshot` that it lacks."""
+    for c in controllers:
+        if _REGISTRY.get(c.name) is not c:
+            register(c, replace=True)
+
+
+def run_registered(controllers: tuple[Controller, ...], fn: Callable[..., Any],
+                   *args: Any) -> Any:
+    """``fn(*args)`` after :func:`restore` of ``controllers``: what a worker process runs."""
+    restore(controllers)
+    return fn(*args)
+
