@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from suspensionlab.model.params import Params, load_params
 from suspensionlab.model.valve import rated_current_mA
 from suspensionlab.sim.results import SimulationError
-from suspensionlab.studies import tune
+from suspensionlab.studies.tune import study as tune
 from suspensionlab.studies.tune.spec import SpecError, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,1 +1,5 @@
-"""suspensionlab.apps."""
+"""The applications: the ``suspensionlab`` command line (:mod:`.cli`) and the reproduction
+report of ``suspensionlab reproduce`` (:mod:`.report`).
+
+Imports: anything below.
+"""

@@ -22,13 +22,20 @@ from .. import presets
 from ..api import simulate
 from ..figures.run import plot_controller, plot_run
 from ..infra.checks import SpecError
-from ..infra.outdir import OutputDirError, check_free, check_replaceable, claim, record
+from ..infra.outdir import (
+    OutputDirError,
+    atomic_write_text,
+    check_free,
+    check_replaceable,
+    claim,
+    record,
+)
 from ..infra.version import __version__
 from ..model.params import ParameterError, Params
 from ..road.profile import case as road_case
 from ..road.profile import from_csv
 from ..scoring.metrics import METRIC_UNITS
-from ..sim.results import SimulationError, atomic_write_text
+from ..sim.results import SimulationError
 from ..sim.sampled import simulate_sampled
 from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league

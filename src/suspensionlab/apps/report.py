@@ -22,9 +22,9 @@ import numpy as np
 
 from ..figures import run as F
 from ..infra import outdir as _outdir
+from ..infra.outdir import atomic_write_text
 from ..infra.version import __version__
 from ..model.params import Params
-from ..sim.results import atomic_write_text
 from ..studies import onhardware as H
 from ..studies.paper.claims import (
     TIRE_READINGS,

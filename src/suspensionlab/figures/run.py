@@ -9,7 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..sim.results import Result, atomic_write  # noqa: E402
+from ..infra.outdir import atomic_write
+from ..sim.results import Result
 
 STYLE = {"passive": dict(color="0.45", ls="--", lw=1.2, label="passive"),
          "annc": dict(color="tab:blue", ls="-.", lw=1.2, label="ANNC (unfiltered)"),

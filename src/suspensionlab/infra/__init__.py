@@ -1,1 +1,14 @@
-"""suspensionlab.infra."""
+"""Infrastructure every floor uses: argument checks, output folders, where work runs.
+
+- :mod:`.checks`: strict argument checks and their one-line messages;
+- :mod:`.outdir`: the rule of every ``--out DIR`` and atomic writes;
+- :mod:`.parallel`: a process pool that dies with its parent, Dask clusters;
+- :mod:`.version`, :mod:`.moved` (the old module paths, for one release).
+
+Imports: nothing of the package.
+"""
+
+from .checks import SpecError
+from .outdir import OutputDirError, atomic_write, atomic_write_text
+
+__all__ = ["SpecError", "OutputDirError", "atomic_write", "atomic_write_text"]

@@ -483,3 +483,8 @@ def swap_into_place(tmp: Path, out: Path) -> None:
         if rest:  # appeared between the check and the rename: keep them, say where
             print(f"suspensionlab: kept {_few(rest)} from the previous report in {old}",
                   file=sys.stderr)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically, with a plain write's mode."""
+    return atomic_write(path, lambda f: f.write(text))

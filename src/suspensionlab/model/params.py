@@ -556,6 +556,12 @@ def make_params(overrides: Mapping[str, Any] | None = None,
     return type(base)(**{**base.model_dump(), **rest, "gains": gains})
 
 
+def is_parameter(name: object) -> bool:
+    """Whether ``name`` can be set like a parameter: a field of :class:`Params`, or a gain of
+    a registered controller (bare or ``controller.gain``)."""
+    return isinstance(name, str) and (name in Params.model_fields or _is_gain(name))
+
+
 def _is_gain(name: str) -> bool:
     """Whether ``name`` is a gain of a registered controller (an ambiguous bare name counts:
     :func:`make_params` then says which controllers have it)."""

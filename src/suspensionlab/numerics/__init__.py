@@ -1,1 +1,12 @@
-"""suspensionlab.numerics."""
+"""Numerics: compilation and the integrators every system shares.
+
+- :mod:`.jit`: Numba compilation, the source-hashed on-disk cache, :func:`~.jit.specialise`;
+- :mod:`.engine`: adaptive Dormand-Prince 5(4) and fixed-step RK4;
+- :mod:`.rosenbrock`: the L-stable Rosenbrock-W method ROS34PW2 and the switching ``auto``.
+
+Imports: nothing of the package.
+"""
+
+from .jit import code_digest, jit, specialise
+
+__all__ = ["jit", "specialise", "code_digest"]

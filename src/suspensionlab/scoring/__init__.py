@@ -1,1 +1,13 @@
-"""suspensionlab.scoring."""
+"""Scores of a run: the paper's metrics, ISO 2631-1 comfort and the arena's scores.
+
+- :mod:`.metrics`: the performance measures of one run (docs/model.md sections 2 and 7);
+- :mod:`.comfort`: ISO 2631-1:1997 frequency weighting, r.m.s., VDV, MTVV (docs/comfort.md);
+- :mod:`.scores`: what a ride engineer reads off a road test (:func:`~.scores.scores`).
+
+Imports: nothing of the package.
+"""
+
+from . import comfort
+from .scores import SCORE_KEYS, SCORE_LABELS, scores
+
+__all__ = ["comfort", "scores", "SCORE_KEYS", "SCORE_LABELS"]

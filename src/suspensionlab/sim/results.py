@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..infra import outdir as _outdir
+from ..infra.outdir import atomic_write
 from ..model.params import Params
 from ..road.profile import Road
 from ..scoring import metrics as _metrics
@@ -220,15 +220,4 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
-def atomic_write(path: str | Path, writer, binary: bool = False) -> Path:
-    """Write through a temporary file in the same directory, then rename over ``path``.
 
-    The file ends with the mode a plain write would give (``0o666 & ~umask``; a file it
-    replaces keeps its mode). See :func:`suspensionlab.outdir.atomic_write`.
-    """
-    return _outdir.atomic_write(path, writer, binary=binary)
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically, with a plain write's mode."""
-    return _outdir.atomic_write(path, lambda f: f.write(text))

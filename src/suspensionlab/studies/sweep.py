@@ -90,9 +90,9 @@ from ..controllers.registry import run_registered, snapshot
 from ..figures.run import plt, save_both
 from ..infra import outdir
 from ..infra.checks import SpecError
-from ..infra.outdir import atomic_write
+from ..infra.outdir import atomic_write, atomic_write_text
 from ..infra.parallel import check_scheduler, connect, local_cluster
-from ..model.params import ParameterError, Params, make_params, read_toml
+from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
 from ..road.profile import Road, from_csv
 from ..road.profile import case as road_case
 from ..sim.batch import bytes_per_run, simulate_batch
@@ -131,10 +131,6 @@ class SweepFailed(RuntimeError):
 
 class SweepWarning(UserWarning):
     """Something the sweep repaired, e.g. a damaged chunk it recomputed."""
-
-
-def atomic_write_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text))
 
 
 def _cut(text: str, n: int = _MSG_CAP) -> str:
@@ -325,7 +321,7 @@ def load_spec(path: str | Path) -> tuple[Spec, str]:
     except ValidationError as err:
         raise SpecError(_cut(f"{path}: {_format_errors(err)}")) from None
     s = spec.sweep
-    unknown = sorted(set(spec.params) - set(Params.model_fields))
+    unknown = sorted(k for k in spec.params if not is_parameter(k))
     if unknown:
         raise SpecError(_cut(f"{path}: unknown parameter(s) {', '.join(unknown)} in "
                              "[params] (see `suspensionlab params`)"))

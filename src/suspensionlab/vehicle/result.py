@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from ..infra.outdir import atomic_write
 from ..scoring import metrics as _metrics
-from ..sim.results import SignalAccess, SolverStats, atomic_write, json_safe
+from ..sim.results import SignalAccess, SolverStats, json_safe
 from .params import CORNERS, FullCarParams
 from .road4 import Road4
 

@@ -1,1 +1,13 @@
-"""suspensionlab.studies.compare."""
+"""The controller league, ``suspensionlab compare``: one study under one name.
+
+- :mod:`.run`: the plan of runs, one run per job and :func:`compare` (the DataFrame of rows);
+- :mod:`.league`: the league table (:func:`league`), its figures and files
+  (:func:`write_league`);
+- :mod:`.full`: the full car's road specs and runs.
+"""
+
+from .league import league, relative_to_passive, write_league
+from .run import BUDGETS, Job, compare, plan, run_job
+
+__all__ = ["compare", "plan", "run_job", "Job", "BUDGETS", "league", "relative_to_passive",
+           "write_league"]

@@ -63,7 +63,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ...controllers import CONTROLLERS
 from ...hardware import PROFILES, Hardware
 from ...infra.checks import SpecError, did_you_mean, show, show_path
-from ...model.params import ParameterError, Params, read_toml
+from ...model.params import ParameterError, Params, is_parameter, read_toml
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
 from ...scoring.scores import SCORE_KEYS
@@ -208,16 +208,17 @@ def _parse(road: str):
 # --- the checks pydantic cannot express -------------------------------------------------------
 
 def _tunable(name: str) -> bool:
-    f = Params.model_fields.get(name)
-    return f is not None and f.annotation in (float, float | None) and name not in NOT_TUNABLE
+    if name not in Params.model_fields:
+        return is_parameter(name)  # a registered controller's own gain (a float)
+    f = Params.model_fields[name]
+    return f.annotation in (float, float | None) and name not in NOT_TUNABLE and name != "gains"
 
 
 def _check_parameters(spec: TuneSpec) -> None:
-
     fixed = CONTROLLERS[spec.study.controller].fixed
     for name, r in spec.parameters.items():
         where = f"parameters.{name}"
-        if name not in Params.model_fields:
+        if not is_parameter(name):
             hint = did_you_mean(name, Params.model_fields)
             raise SpecError(f"{where}: unknown parameter{hint}; see `suspensionlab params`")
         if not _tunable(name):
