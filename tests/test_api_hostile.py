@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from suspensionlab import Result, SimulationError, simulate
 from suspensionlab.model.params import Params
 
-simmod = importlib.import_module("suspensionlab.sim.simulate")  # the module, not the function
+simmod = importlib.import_module("suspensionlab.sim.checks")  # where MAX_RESULT_BYTES lives
 # a tiny run: before Case 1's bump, on the passive suspension, a bounded step budget
 BASE = dict(case=1, t_end=0.05, dt_out=0.01, max_steps=20_000)
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from suspensionlab import simulate
 from suspensionlab.controllers import CONTROLLERS
 from suspensionlab.model.params import ParameterError, Params
-from suspensionlab.road import Road, bump, case, flat
+from suspensionlab.road import Road, bump_window, case, flat
 from suspensionlab.vehicle import road4
 from suspensionlab.vehicle.params import CORNERS, FullCarParams
 from suspensionlab.vehicle.simulate import get_full_system
@@ -172,7 +172,7 @@ def test_nac_per_corner_equals_the_quarter_car_nac_and_keeps_its_own_states():
     # a small one-sided bump (2.5 mm under fl): each corner's filter, landing tire and
     # networks follow its own corner (a 1 cm one drives the decentralised NAC family into a
     # growing warp oscillation: docs/vehicle.md section 7)
-    rd = road4.on_wheels(bump(0.0025, 0.5, 0.75, 8 * math.pi), "fl")
+    rd = road4.on_wheels(bump_window(0.0025, 0.5, 0.75, 8 * math.pi), "fl")
     s = simulate("nac", vehicle="full", road=rd, t_end=1.5, rtol=1e-7)
     assert np.max(np.abs(s["xf_fl"] - s["xf_fr"])) > 1e-4
     assert np.max(np.abs(s["W4_1_fl"] - s["W4_1_rr"])) > 1e-4

@@ -1,8 +1,6 @@
 """ISO 8608 random roads: the spectrum, the synthesis, the time road (docs/roads.md)."""
 
-import ast
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -279,11 +277,3 @@ def test_psd_refuses_bad_frequencies(n):
         iso.psd(n, "C")
 
 
-def test_modules_do_not_import_road_at_import_time():
-    # road.py re-exports these modules: they must not import it back at module level
-    src = Path(iso.__file__).parent
-    for name in ("iso8608.py", "events.py"):
-        tree = ast.parse((src / name).read_text())
-        for node in tree.body:
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                assert node.module != "road", f"{name} imports .road at module level"

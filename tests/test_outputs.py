@@ -212,7 +212,7 @@ def test_run_out_refuses_before_simulating(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("simulated before the output folder was checked")
 
-    monkeypatch.setattr(sys.modules["suspensionlab.sim.simulate"], "simulate", boom)
+    monkeypatch.setattr("suspensionlab.apps.cli.simulate", boom)
     r = invoke("run", "--case", "1", "--system", "passive", "--out", tmp_path / "mine")
     one_line_error(r, "mine", "thesis.txt")
     assert snapshot(tmp_path / "mine") == before
@@ -291,7 +291,7 @@ def mode(p: Path) -> int:
 
 
 def test_atomic_writes_honour_the_umask(tmp_path, umask):
-    from suspensionlab.sim.results import atomic_write, atomic_write_text
+    from suspensionlab.infra.outdir import atomic_write, atomic_write_text
 
     assert O.current_umask() == umask
     plain = tmp_path / "plain.txt"

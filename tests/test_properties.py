@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from suspensionlab import simulate
-from suspensionlab.road import Road, bump, flat, sinusoid
+from suspensionlab.road import Road, bump_window, flat, sinusoid
 
 
 @settings(max_examples=10, deadline=None)
@@ -38,8 +38,8 @@ def test_time_invariance(system, shift_periods):
     """The same bump a whole number of road periods later gives the same response later."""
     w = 8 * math.pi
     dt_shift = shift_periods * 2 * math.pi / w
-    r1 = simulate(system, road=bump(0.03, 0.5, 0.75, w), t_end=1.5)
-    r2 = simulate(system, road=bump(0.03, 0.5 + dt_shift, 0.75 + dt_shift, w),
+    r1 = simulate(system, road=bump_window(0.03, 0.5, 0.75, w), t_end=1.5)
+    r2 = simulate(system, road=bump_window(0.03, 0.5 + dt_shift, 0.75 + dt_shift, w),
                   t_end=1.5 + dt_shift)
     k = int(round(dt_shift / 1e-3))
     for name in ("xs", "ST", "F_Dt"):
@@ -53,6 +53,6 @@ def test_road_sum_is_superposition_for_passive():
     w = 8 * math.pi
     both = Road("two", windows=np.array([[0.5, 0.75, 0.005, w], [1.5, 1.75, -0.004, w]]))
     r = simulate("passive", road=both, t_end=3.0, rtol=1e-10)
-    r1 = simulate("passive", road=bump(0.005, 0.5, 0.75, w), t_end=3.0, rtol=1e-10)
-    r2 = simulate("passive", road=bump(-0.004, 1.5, 1.75, w), t_end=3.0, rtol=1e-10)
+    r1 = simulate("passive", road=bump_window(0.005, 0.5, 0.75, w), t_end=3.0, rtol=1e-10)
+    r2 = simulate("passive", road=bump_window(-0.004, 1.5, 1.75, w), t_end=3.0, rtol=1e-10)
     assert np.max(np.abs(r.xs - (r1.xs + r2.xs))) <= 1e-6 * np.max(np.abs(r.xs))

@@ -16,8 +16,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from markdown_it import MarkdownIt
 
-from suspensionlab import figures as F
 from suspensionlab.apps import report as R
+from suspensionlab.figures import run as F
 from suspensionlab.model.params import Params
 from suspensionlab.road import case as road_case
 from suspensionlab.sim.results import Result, SolverStats
@@ -172,7 +172,7 @@ def test_packaged_doc_missing_is_a_clear_error(monkeypatch, tmp_path):
     from importlib import resources
 
     monkeypatch.setattr(resources, "files", lambda pkg: tmp_path)
-    monkeypatch.setattr(R, "__file__", str(tmp_path / "a" / "b" / "report.py"))
+    monkeypatch.setattr(R, "__file__", str(tmp_path / "a" / "b" / "c" / "report.py"))
     with pytest.raises(FileNotFoundError, match="errata.md is missing.*reinstall"):
         R.packaged_doc("errata")
 
@@ -297,7 +297,7 @@ def test_reproduce_summary_wraps_instead_of_cutting(width, monkeypatch, tmp_path
     claims = [{"id": f"X-{i}", "claim": "a claim worded at some length " * 4 + f"end{i}",
                "ours": "0.565-0.634, 0.648-0.688, 0.708-0.754 [bold]x[/] " * 2 + f"fin{i}",
                "holds": i % 2 == 0, "paper": "", "criterion": ""} for i in range(3)]
-    monkeypatch.setattr(R, "write_report", lambda *a, **k: {"claims": claims, "_elapsed_s": 1.0})
+    monkeypatch.setattr(cli, "write_report", lambda *a, **k: {"claims": claims, "_elapsed_s": 1.0})
     console = Console(width=width, record=True, force_terminal=False)
     monkeypatch.setattr(cli, "console", console)
     monkeypatch.chdir(tmp_path)

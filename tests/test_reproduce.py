@@ -123,7 +123,7 @@ def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("suspensionlab.figures.fig_frequency", boom)
+    monkeypatch.setattr("suspensionlab.figures.run.fig_frequency", boom)
     with pytest.raises(KeyboardInterrupt):
         write_report(out, quick=True)
     assert (out / "report.md").read_text() == "previous report"  # untouched

@@ -87,7 +87,7 @@ def test_the_controller_keeps_its_design_while_the_plant_varies(monkeypatch):
         calls.append(kw)
         return real(system, **kw)
 
-    monkeypatch.setattr(discrete, "simulate_sampled", spy)
+    monkeypatch.setattr(rb, "simulate_sampled", spy)
     df = rb.run([("nac", "nac", NOMINAL)], ["case1"], plants=[NOMINAL, heavy], t_end=1.0,
                 hardware=QUIET_ECU, workers=1)
     assert [c["params"] for c in calls] == [NOMINAL, NOMINAL]  # the design stays nominal
@@ -127,7 +127,7 @@ def test_a_profile_name_takes_the_rated_current_of_the_design(monkeypatch):
         calls.append(kw)
         raise SimulationError("stand-in", 0.0, {})
 
-    monkeypatch.setattr(discrete, "simulate_sampled", record)
+    monkeypatch.setattr(rb, "simulate_sampled", record)
     high_ku = NOMINAL.replace(Ku=NOMINAL.Ku_max)
     rb.run([("nac", "nac", NOMINAL)], ["case1"], plants=[high_ku], t_end=0.5, workers=1)
     hw = calls[0]["hardware"]
@@ -162,7 +162,7 @@ def test_one_diverging_variant_among_others(monkeypatch):
             raise SimulationError("stand-in divergence", 0.1, {"xs": 1e9})
         return real(system, **kw)
 
-    monkeypatch.setattr(discrete, "simulate_sampled", sometimes)
+    monkeypatch.setattr(rb, "simulate_sampled", sometimes)
     plants = [NOMINAL, NOMINAL.replace(ms=bad_ms), NOMINAL.replace(ms=280.0)]
     df = rb.run([("lk", "lk", NOMINAL)], ["case1"], plants=plants, t_end=0.5,
                 hardware=QUIET_ECU, workers=1)
@@ -184,7 +184,7 @@ def test_parallel_equals_serial():
 
 
 def test_too_large_is_refused_up_front(monkeypatch):
-    monkeypatch.setattr(discrete, "simulate_sampled",
+    monkeypatch.setattr(rb, "simulate_sampled",
                         lambda *a, **k: pytest.fail("a run started"))
     ents = [(f"e{i}", "nac", NOMINAL) for i in range(3)]
     with pytest.raises(ValueError, match=r"300000 runs \(3 entries x 100000 variants x 1 "):
@@ -204,7 +204,7 @@ def test_too_large_is_refused_up_front(monkeypatch):
     ([("a", "nac", NOMINAL)], ["case1"], {"t_end": 700.0}, "at most 600"),
 ])
 def test_bad_arguments_are_refused_before_any_run(monkeypatch, entries, roads, kw, match):
-    monkeypatch.setattr(discrete, "simulate_sampled",
+    monkeypatch.setattr(rb, "simulate_sampled",
                         lambda *a, **k: pytest.fail("a run started"))
     with pytest.raises((ValueError, TypeError), match=match):
         rb.run(entries, roads, n=2, **kw)

@@ -174,7 +174,7 @@ def test_simulate_failures_raise():
 
 
 def _hybrid_and_dp5(system, case, t_end, params=None):
-    from suspensionlab.sim.simulate import output_grid, resolve_road
+    from suspensionlab.sim.checks import output_grid, resolve_road
     from suspensionlab.sim.systems import get_system
 
     sysm = get_system(system)

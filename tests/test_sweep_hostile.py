@@ -177,7 +177,7 @@ def _close(fig, stem):
 
 @pytest.fixture
 def quick_figures(monkeypatch):
-    monkeypatch.setattr("suspensionlab.figures.save_both", _close)
+    monkeypatch.setattr("suspensionlab.studies.sweep.save_both", _close)
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +185,7 @@ def finished(tmp_path_factory):
     """A finished 3-chunk sweep and its table."""
     d = tmp_path_factory.mktemp("state")
     spec = write(d)
-    with patch("suspensionlab.figures.save_both", _close):
+    with patch("suspensionlab.studies.sweep.save_both", _close):
         run_sweep(spec, d / "out", scheduler="inprocess")
     return spec, d / "out", pd.read_parquet(d / "out" / "runs.parquet")
 
@@ -307,7 +307,7 @@ def test_user_files_in_the_folder_are_kept(quick_figures, finished, tmp_path):
     ("tcp://127.0.0.1:1", r"cannot reach the Dask scheduler tcp://127\.0\.0\.1:1 within 1 s"),
 ])
 def test_bad_scheduler_one_line_and_nothing_written(tmp_path, monkeypatch, address, match):
-    monkeypatch.setattr(sw, "CONNECT_TIMEOUT", 1.0)  # port 1 on 127.0.0.1 is closed
+    monkeypatch.setattr("suspensionlab.infra.parallel.CONNECT_TIMEOUT", 1.0)  # port 1 on 127.0.0.1 is closed
     spec = write(tmp_path)
     out = tmp_path / "out"
     r = CliRunner().invoke(app, ["sweep", str(spec), "--out", str(out), "--scheduler",
@@ -415,7 +415,7 @@ def _well_typed(doc: dict) -> bool:
 @settings(max_examples=30, deadline=None)
 @given(doc=specs)
 def test_generated_specs_refused_in_one_line_or_run(doc):
-    with tempfile.TemporaryDirectory() as d, patch("suspensionlab.figures.save_both", _close):
+    with tempfile.TemporaryDirectory() as d, patch("suspensionlab.studies.sweep.save_both", _close):
         p = Path(d) / "spec.toml"
         p.write_text(to_toml(doc))
         out = Path(d) / "out"

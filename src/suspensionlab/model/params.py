@@ -152,7 +152,7 @@ class Params(BaseModel):
     >>> Params().replace(ms=-1.0)
     Traceback (most recent call last):
     ...
-    suspensionlab.params.ParameterError: ms: Input should be greater than or equal to 1; \
+    suspensionlab.model.params.ParameterError: ms: Input should be greater than or equal to 1; \
 allowed range [1, 100000] (got -1.0)
     """
 

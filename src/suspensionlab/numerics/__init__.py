@@ -7,6 +7,7 @@
 Imports: nothing of the package.
 """
 
-from .jit import code_digest, jit, specialise
+from .jit import code_digest, specialise
 
-__all__ = ["jit", "specialise", "code_digest"]
+# not the function jit: suspensionlab.numerics.jit stays the module
+__all__ = ["specialise", "code_digest"]

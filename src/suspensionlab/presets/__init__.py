@@ -50,7 +50,7 @@ _MAX_JSON_BYTES = 2**20
 class PresetError(ParameterError):
     """An unknown preset, a broken preset file or an ambiguous ``--params`` value; one line.
 
-    A :class:`~suspensionlab.params.ParameterError` (so a ``ValueError``): the command line
+    A :class:`~suspensionlab.model.params.ParameterError` (so a ``ValueError``): the command line
     reports it as bad input (exit code 2)."""
 
 

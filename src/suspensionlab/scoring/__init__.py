@@ -7,7 +7,8 @@
 Imports: nothing of the package.
 """
 
-from . import comfort
-from .scores import SCORE_KEYS, SCORE_LABELS, scores
+from . import comfort, metrics, scores
+from .scores import SCORE_KEYS, SCORE_LABELS
 
-__all__ = ["comfort", "scores", "SCORE_KEYS", "SCORE_LABELS"]
+# scores is the module (its function is scores.scores): a face never hides a module
+__all__ = ["comfort", "metrics", "scores", "SCORE_KEYS", "SCORE_LABELS"]

@@ -18,8 +18,8 @@ Examples
 >>> FullCarParams(a=1.0)
 Traceback (most recent call last):
 ...
-suspensionlab.params.ParameterError: full car: static balance: the front corners' sprung masses \
-(580 kg) at a = 1 m and the rear ones (580 kg) at b = 1.3 m do not balance (580 x 1 != \
+suspensionlab.model.params.ParameterError: full car: static balance: the front corners' sprung \
+masses (580 kg) at a = 1 m and the rear ones (580 kg) at b = 1.3 m do not balance (580 x 1 != \
 580 x 1.3 kg m); set a / b = (ms_rl + ms_rr) / (ms_fl + ms_fr) = 1
 """
 

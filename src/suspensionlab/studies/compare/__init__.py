@@ -6,8 +6,9 @@
 - :mod:`.full`: the full car's road specs and runs.
 """
 
-from .league import league, relative_to_passive, write_league
+from .league import relative_to_passive, write_league
 from .run import BUDGETS, Job, compare, plan, run_job
 
-__all__ = ["compare", "plan", "run_job", "Job", "BUDGETS", "league", "relative_to_passive",
+# league is the module (its function is league.league): a face never hides a module
+__all__ = ["compare", "plan", "run_job", "Job", "BUDGETS", "relative_to_passive",
            "write_league"]
