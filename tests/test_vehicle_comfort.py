@@ -12,7 +12,7 @@ from suspensionlab import simulate
 from suspensionlab.apps.cli import app
 from suspensionlab.scoring import comfort
 from suspensionlab.scoring.scores import SCORE_KEYS, scores
-from suspensionlab.studies.compare.full import full_road, split_wheels
+from suspensionlab.vehicle.road4 import full_road, split_wheels
 from suspensionlab.studies.compare.league import league
 from suspensionlab.studies.compare.run import compare, plan
 from suspensionlab.vehicle.comfort import (

@@ -29,6 +29,7 @@ from __future__ import annotations
 import importlib.metadata
 import warnings
 from collections.abc import Callable, Iterator, Mapping
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -59,6 +60,14 @@ def _check_name(name: Any) -> str:
     if name in _RESERVED:
         raise ValueError(f"controller name {name!r} is taken by a built-in system")
     return name
+
+
+def _zeros(n: int, prm: Params) -> np.ndarray:
+    return np.zeros(n)
+
+
+def _ones(n: int, prm: Params) -> np.ndarray:
+    return np.ones(n)
 
 
 def register(controller: Controller | str, law: Any = None, *, measures: tuple[str, ...] = (),
@@ -145,8 +154,9 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
         if signals and signal_law is None:
             raise ValueError(f"{name}: signals {signals} need a signal_law that writes them")
         n_states = len(states)
-        x0 = initial_state or (lambda prm, n=n_states: np.zeros(n))
-        scale = state_scale or (lambda prm, n=n_states: np.ones(n))
+        # partials of module functions, not lambdas: a controller must pickle to a worker
+        x0 = initial_state or partial(_zeros, n_states)
+        scale = state_scale or partial(_ones, n_states)
         ctrl = Controller(
             name, description or name, Law(name, tuple(measures), law,
                                            signal_law or no_signals, int(n_work),

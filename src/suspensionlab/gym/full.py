@@ -48,7 +48,6 @@ from ..numerics.jit import jit
 from ..scoring import comfort
 from ..sim.results import SolverStats
 from ..sim.sampled import resolve_hardware
-from ..studies.compare.full import full_road, parse_full_spec, split_wheels
 from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y, vehicle_scores
 from ..vehicle.fullcar import (
     BODY_OUTPUTS,
@@ -60,6 +59,7 @@ from ..vehicle.fullcar import (
     open_loop_pair,
 )
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
+from ..vehicle.road4 import full_road, parse_full_spec, split_wheels
 from ..vehicle.simulate import BODY_STATES, build_full_result, corner_names, get_full_system
 from .policies import ControllerPolicy, episode
 from .quarter import OBSERVATIONS, Reward

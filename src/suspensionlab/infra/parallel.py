@@ -84,39 +84,74 @@ def local_cluster(workers: int, silence_logs: int = logging.WARN) -> SpecCluster
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _watch_parent(parent: int) -> None:
-    """Fallback where PR_SET_PDEATHSIG is missing: exit once the parent is gone (a dead
-    parent's children are re-parented, so getppid changes)."""
+def _gone(parent: int, direct: bool) -> bool:
+    """Whether the pool's owner has exited. A direct child sees its parent change (a dead
+    parent's children are re-parented); a worker of the fork server is not its owner's child
+    and asks whether the owner's process still exists."""
+    if direct:
+        return os.getppid() != parent
+    try:
+        os.kill(parent, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # exists, another user's: the pid was reused, the owner is gone
+        return True
+    return False
+
+
+def _watch_parent(parent: int, direct: bool = True) -> None:
+    """Exit once the pool's owner is gone (the fallback where PR_SET_PDEATHSIG is missing,
+    and the only watch of a fork server's workers)."""
     while True:
         time.sleep(0.5)
-        if os.getppid() != parent:
+        if _gone(parent, direct):
             os._exit(1)
 
 
-def _worker_init(parent: int) -> None:
-    """Pool worker start-up: die with the parent, even if it is killed with SIGKILL (it then
+def _worker_init(parent: int, direct: bool = True) -> None:
+    """Pool worker start-up: die with the owner, even if it is killed with SIGKILL (it then
     cannot shut its pool down, and the workers would compute on for minutes)."""
-    if sys.platform.startswith("linux"):
+    if direct and sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         except (OSError, AttributeError):  # no usable libc: the watchdog still works
             pass
-    if os.getppid() != parent:  # the parent died before prctl took effect
+    if _gone(parent, direct):  # the owner died before prctl took effect
         os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent,), name="suspensionlab-parent",
-                     daemon=True).start()
+    threading.Thread(target=_watch_parent, args=(parent, direct),
+                     name="suspensionlab-parent", daemon=True).start()
 
 
-def process_pool(workers: int) -> ProcessPoolExecutor:
+START_METHODS = ("fork", "spawn", "forkserver")
+
+
+def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolExecutor:
     """A process pool whose workers exit when this process dies.
 
-    The workers are started from the calling thread (fork) or by it (spawn); PR_SET_PDEATHSIG
-    fires when that thread exits, so keep the pool inside the thread that made it (``with``).
+    Parameters
+    ----------
+    workers : int
+        Worker processes.
+    start_method : {"fork", "spawn", "forkserver"}, optional
+        How workers start; default ``$SUSPENSIONLAB_START_METHOD``, else fork on Linux and
+        spawn elsewhere. Work sent to a spawned worker must carry what it needs (the
+        registered controllers travel with it: :func:`suspensionlab.controllers.snapshot`).
+
+    Returns
+    -------
+    concurrent.futures.ProcessPoolExecutor
+        Use it in a ``with`` block: the workers are started from the calling thread (fork)
+        or by it (spawn); PR_SET_PDEATHSIG fires when that thread exits.
     """
-    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    method = start_method or os.environ.get("SUSPENSIONLAB_START_METHOD") or (
+        "fork" if sys.platform.startswith("linux") else "spawn")
+    if method not in START_METHODS:
+        raise ValueError(f"start method must be one of {', '.join(START_METHODS)} (got "
+                         f"{method!r}; from SUSPENSIONLAB_START_METHOD?)")
+    ctx = mp.get_context(method)
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(os.getpid(),))
+                               initargs=(os.getpid(), method != "forkserver"))
 
 
 CONNECT_TIMEOUT = 5.0

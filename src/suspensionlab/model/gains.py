@@ -39,7 +39,7 @@ GAINS = 232
 MAX_GAINS = 32
 
 __all__ = ["GAINS", "MAX_GAINS", "GainSet", "gain", "declare", "withdraw", "declared",
-           "qualify", "check_gain", "GainError", "gain_values"]
+           "qualify", "check_gain", "GainError", "gain_values", "default"]
 
 
 class GainError(ValueError):
@@ -199,6 +199,15 @@ def check_gain(qualified: str, value: Any) -> float:
         raise GainError(f"{qualified}: {f!r} is outside its allowed range [{lo:g}, {hi:g}] "
                         f"{cls.unit(g)}".rstrip())
     return f
+
+
+def default(qualified: str) -> float:
+    """The default of gain ``owner.gain`` (GainError for an unknown one)."""
+    owner, _, g = qualified.partition(".")
+    cls = _CATALOGUE.get(owner)
+    if cls is None or g not in cls.model_fields:
+        raise GainError(f"unknown gain {qualified!r}")
+    return float(cls.model_fields[g].default)
 
 
 def gain_values(gains: type[GainSet], owner: str, overrides: Any) -> GainSet:

@@ -42,6 +42,7 @@ from pydantic_core import PydanticCustomError
 
 from ..infra.checks import MAX_MESSAGE, cut, did_you_mean, one_line, show, show_path
 from .gains import GainError, check_gain, qualify
+from .gains import default as gain_default
 
 LABELS = ("paper", "corrected", "assumed", "calibrated")
 
@@ -416,6 +417,25 @@ allowed range [1, 100000] (got -1.0)
         # the nominal product in its original order (bit-identical runs at b3_scale = 1)
         return self.b3_scale * (2 * self.beta_e * self.Cd * math.sqrt(self.Ps / self.rho)
                                 * self.Ch / (self.Vt * self.Cv))
+
+    def value(self, name: str) -> Any:
+        """The value of parameter ``name``: a field, or a registered controller's gain (bare
+        or ``controller.gain``: its override here, else its default).
+
+        Raises
+        ------
+        ParameterError
+            An unknown name.
+        """
+        if name in type(self).model_fields:
+            return getattr(self, name)
+        try:
+            q = qualify(name)
+            if q is None:
+                raise GainError(f"unknown parameter {name!r}")
+            return dict(self.gains).get(q, gain_default(q))
+        except GainError as exc:
+            raise ParameterError(str(exc)) from None
 
     def replace(self, **changes: Any) -> Params:
         """A validated copy with some fields changed.

@@ -260,7 +260,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
                                           1e-12, max_steps, DP5_TABLEAU, sysm.n_work,
                                           len(sysm.output_names), src, idx)
             for j, pr in enumerate(chunk):
-                row: dict[str, Any] = {k: getattr(pr, k) for k in keys}
+                row: dict[str, Any] = {k: pr.value(k) for k in keys}
                 row["status"] = "ok" if status[j] == OK else STATUS.get(int(status[j]),
                                                                           str(status[j]))
                 row["t_stop"] = float(t_fail[j])

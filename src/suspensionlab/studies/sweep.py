@@ -89,7 +89,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 from ..controllers.registry import run_registered, snapshot
 from ..figures.run import plt, save_both
 from ..infra import outdir
-from ..infra.checks import SpecError
+from ..infra.checks import SpecError, did_you_mean
 from ..infra.outdir import atomic_write, atomic_write_text
 from ..infra.parallel import check_scheduler, connect, local_cluster
 from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
@@ -97,6 +97,7 @@ from ..road.profile import Road, from_csv
 from ..road.profile import case as road_case
 from ..sim.batch import bytes_per_run, simulate_batch
 from ..sim.checks import check_numbers
+from ..sim.systems import system_names
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 SCALAR_METRICS = ("max_abs_xs", "compensation_pct", "st_min", "st_max", "rh_max",
@@ -184,7 +185,8 @@ class SweepSection(BaseModel):
     """The ``[sweep]`` table."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
-    systems: list[Literal["nac", "annc", "passive"]] = Field(min_length=1)
+    #: any registered system (passive, the built-in controllers, a user's)
+    systems: list[str] = Field(min_length=1)
     cases: list[int] = Field(default_factory=list)
     roads: list[str] = Field(default_factory=list)
     samples: int = Field(1, ge=1)  # bounded with the other sizes by _check_size
@@ -201,6 +203,11 @@ class SweepSection(BaseModel):
         bad = [c for c in self.cases if c not in (1, 2, 3, 4)]
         if bad:
             raise ValueError(f"cases must be 1-4 (got {bad})")
+        known = system_names()
+        bad = [s for s in self.systems if s not in known]
+        if bad:
+            raise ValueError(f"systems: unknown system {bad[0]!r}"
+                             f"{did_you_mean(bad[0], known)}; registered: {', '.join(known)}")
         for name in ("systems", "cases", "roads"):
             items = getattr(self, name)
             if len(set(items)) != len(items):
@@ -510,8 +517,11 @@ def make_plan(spec: Spec) -> Plan:
     for i in sorted(first):
         v = dict(zip(names, map(float, table[i])))
         try:
-            Params.model_validate({**base_dump, **v})
-        except ValidationError:
+            if all(k in base_dump for k in v):  # the fast path: fields of Params only
+                Params.model_validate({**base_dump, **v})
+            else:  # a controller's own gains are resolved by name
+                make_params(v, base)
+        except (ValidationError, ParameterError):
             try:
                 make_params(v, base)  # for its message
                 msg = "invalid"

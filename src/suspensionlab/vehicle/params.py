@@ -39,13 +39,13 @@ from pydantic import (
     model_validator,
 )
 
+from ..infra.checks import cut, show
 from ..model.params import (
     ParameterError,
     Params,
-    cut,
+    is_parameter,
     make_params,
     optional_number,
-    show,
     strict_number,
 )
 
@@ -297,6 +297,11 @@ def resolve_fullcar_params(params: Any) -> FullCarParams:
     if isinstance(params, Params):
         return FullCarParams.uniform(params)
     if isinstance(params, Mapping):
+        # quarter-car parameters (and controllers' gains) apply to every corner
+        own = {k: v for k, v in params.items() if k in FullCarParams.model_fields}
+        corner = {k: v for k, v in params.items() if k not in own}
+        if corner and all(is_parameter(k) for k in corner):
+            return FullCarParams.uniform(make_params(corner)).replace(**own)
         return FullCarParams(**dict(params))
     raise TypeError(f"params for vehicle='full' must be a FullCarParams, a Params (every "
                     f"corner) or a dict of full-car fields (got {type(params).__name__})")

@@ -18,6 +18,7 @@ integrators land on the union of their breakpoints.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -288,3 +289,58 @@ def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | f
             kw["seed"] = seed
         return iso(coherence=coherence, track=track, wheelbase=wheelbase, **kw)
     return on_wheels(spec.build(seed), wheels, kw.get("speed"), wheelbase)
+
+
+_WHEELS = re.compile(r":(wheels|side)=([A-Za-z+]+)$", re.IGNORECASE)
+
+
+def split_wheels(text: str) -> tuple[str, str | tuple[str, ...] | None]:
+    """(the quarter-car spec, the wheels) of a full-car road spec; wheels None: not given.
+
+    >>> split_wheels("pothole:0.04x1.0@15:wheels=fl")
+    ('pothole:0.04x1.0@15', 'fl')
+    >>> split_wheels("bump:0.05x2.5@20:wheels=fl+rr")
+    ('bump:0.05x2.5@20', ('fl', 'rr'))
+    >>> split_wheels("iso:C@20")
+    ('iso:C@20', None)
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"road spec must be a string (got {text!r})")
+    m = _WHEELS.search(text.strip())
+    if m is None:
+        if re.search(r":(wheels|side)=", text, re.IGNORECASE):
+            raise ValueError(f"road {text!r}: :wheels= (or :side=) must be the last option and "
+                             f"name {', '.join(WHEEL_SETS)} or wheels joined by '+'")
+        return text.strip(), None
+    key, val = m.group(1).lower(), m.group(2).lower()
+    base = text.strip()[:m.start()]
+    if key == "side" and val not in ("left", "right"):
+        raise ValueError(f"road {text!r}: side must be left or right (got {val!r})")
+    if val in WHEEL_SETS:
+        return base, val
+    wheels = tuple(val.split("+"))
+    bad = [w for w in wheels if w not in CORNERS]
+    if bad or len(set(wheels)) != len(wheels):
+        raise ValueError(f"road {text!r}: wheels must be one of {', '.join(WHEEL_SETS)} or "
+                         f"distinct wheels of {', '.join(CORNERS)} joined by '+' (got {val!r})")
+    return base, wheels
+
+
+def parse_full_spec(text: str):
+    """The quarter-car RoadSpec of a full-car road spec (validated; see :func:`split_wheels`);
+    ``:wheels=`` on an ISO road is refused (its two tracks cover all four wheels)."""
+
+    base, wheels = split_wheels(text)
+    sp = parse_road_spec(base)
+    if wheels is not None and sp.kind == "iso":
+        raise ValueError(f"road {text!r}: an ISO 8608 road has left and right tracks under all "
+                         "four wheels; :wheels= applies to events and Cases")
+    return sp
+
+
+def full_road(text: str, seed: int, wheelbase: float = 2.6, track: float = 1.5) -> Road4:
+    """The four-wheel road of a full-car road spec with the seed of a seeded road."""
+    base, wheels = split_wheels(text)
+    parse_full_spec(text)
+    return from_spec(base, wheels="all" if wheels is None else wheels, track=track,
+                     wheelbase=wheelbase, seed=seed)

@@ -31,8 +31,9 @@ from ...scoring.scores import SCORE_KEYS, empty_scores, scores
 from ...sim.results import SimulationError
 from ...sim.systems import SYSTEMS
 from ...vehicle.params import resolve_fullcar_params
+from ...vehicle.road4 import parse_full_spec
 from ...vehicle.simulate import SYSTEM_NAMES
-from .full import parse_full_spec, run_full_job
+from .full import run_full_job
 
 BUDGETS = ("ideal", "rated")
 #: the league anyone can run in under a minute (README)
