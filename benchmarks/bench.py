@@ -217,7 +217,7 @@ def stiff_accuracy(cases: tuple[int, ...] = (1, 2, 3, 4)) -> None:
 
 
 def tune_throughput(trials: int = 16) -> None:
-    """`suspensionlab tune` (suspensionlab.studies.tune.study): trials per second on 2 workers of the
+    """`suspensionlab tune` (suspensionlab.studies.tune): trials per second on 2 workers of the
     tiny study (examples/tune_tiny.toml: 2 gains, 2 roads of 1 s at the 1 kHz ECU), with and
     without the start-up (study creation, worker pool); then one trial of the hardware study
     (examples/tune_hardware.toml: 6 runs, 22 simulated s) on one core."""
@@ -256,8 +256,8 @@ def hardware_loop_time() -> None:
     """Time per sample of the ECU loop (discrete.simulate_sampled), warm, Case 1, 3 s."""
     import warnings
 
-    from suspensionlab.sim.sampled import simulate_sampled
     from suspensionlab.model.params import Params
+    from suspensionlab.sim.sampled import simulate_sampled
 
     calm = Params(b3_scale=0.003, c1=5.0, c2=5.0, c3=0.3, c4=5.0)
     for system, prm in (("nac", calm), ("nac", Params()), ("lqr", Params(lqr_u_ref_mA=1.0))):

@@ -50,7 +50,8 @@ def main() -> None:
                                         boxstyle="round,pad=0.02", fc="#e8eef7", ec="#34568b"))
             label = f"{name}/" if (SRC / name).is_dir() else f"{name}.py"
             ax.text(x + 0.1, y + 0.52, label, fontsize=9, weight="bold", va="center")
-            size = f"{mods} modules, {lines} lines" if len(names) < 3 else f"{mods} mod., {lines} l."
+            size = (f"{mods} modules, {lines} lines" if len(names) < 3
+                    else f"{mods} mod., {lines} l.")
             ax.text(x + w - 0.25, y + 0.52, size, fontsize=6.5,
                     va="center", ha="right", color="#555")
             ax.text(x + 0.1, y + 0.26, OWNS.get(name, ""), fontsize=7, va="center",

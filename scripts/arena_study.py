@@ -13,8 +13,7 @@ import argparse
 import time
 
 from suspensionlab import compare
-from suspensionlab.studies.compare.run import league, relative_to_passive
-from suspensionlab.studies.compare.league import write_league
+from suspensionlab.studies.compare.league import league, relative_to_passive, write_league
 
 CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lk", "nac_noadapt",
                "nac_nolanding", "nac", "annc")

@@ -139,8 +139,8 @@ def robustness(args) -> None:
 
 def analysis(args) -> None:
     from suspensionlab import presets, simulate
-    from suspensionlab.sim.analysis import fastest_mode
     from suspensionlab.model.params import Params
+    from suspensionlab.sim.analysis import fastest_mode
 
     for label, prm in [("paper gains", Params()), ("hardware-1kHz",
                                                    presets.load("hardware-1kHz"))]:

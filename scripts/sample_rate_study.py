@@ -19,8 +19,8 @@ import warnings
 import numpy as np
 
 from suspensionlab import simulate
-from suspensionlab.sim.sampled import simulate_sampled
 from suspensionlab.sim.results import SimulationError
+from suspensionlab.sim.sampled import simulate_sampled
 
 
 def main() -> None:

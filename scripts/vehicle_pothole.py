@@ -17,12 +17,12 @@ import warnings
 from pathlib import Path
 
 from suspensionlab import simulate
-from suspensionlab.studies.compare.run import rated_current_mA
 from suspensionlab.figures import save_both
-from suspensionlab.studies.compare.full import full_road
-from suspensionlab.vehicle.comfort import vehicle_scores
 from suspensionlab.figures.vehicle import fig_corner_motion, warp
+from suspensionlab.model.valve import rated_current_mA
+from suspensionlab.vehicle.comfort import vehicle_scores
 from suspensionlab.vehicle.params import CORNERS, FullCarParams
+from suspensionlab.vehicle.road4 import full_road
 
 SPEC = "pothole:0.04x1.0@15:t0=0.1:wheels=left"
 

@@ -1,4 +1,5 @@
-"""Tests of suspensionlab.scoring.comfort: ISO 2631-1 whole-body vibration evaluation (docs/comfort.md).
+"""Tests of suspensionlab.scoring.comfort: ISO 2631-1 whole-body vibration evaluation
+(docs/comfort.md).
 
 In order of importance: the weightings against the ISO 8041-1:2017 Annex B tables (magnitude
 and phase, analogue and digital, within Table 5), the r.m.s., VDV and MTVV against the

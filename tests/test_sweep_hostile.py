@@ -307,7 +307,8 @@ def test_user_files_in_the_folder_are_kept(quick_figures, finished, tmp_path):
     ("tcp://127.0.0.1:1", r"cannot reach the Dask scheduler tcp://127\.0\.0\.1:1 within 1 s"),
 ])
 def test_bad_scheduler_one_line_and_nothing_written(tmp_path, monkeypatch, address, match):
-    monkeypatch.setattr("suspensionlab.infra.parallel.CONNECT_TIMEOUT", 1.0)  # port 1 on 127.0.0.1 is closed
+    # port 1 on 127.0.0.1 is closed
+    monkeypatch.setattr("suspensionlab.infra.parallel.CONNECT_TIMEOUT", 1.0)
     spec = write(tmp_path)
     out = tmp_path / "out"
     r = CliRunner().invoke(app, ["sweep", str(spec), "--out", str(out), "--scheduler",

@@ -12,7 +12,6 @@ from suspensionlab import simulate
 from suspensionlab.apps.cli import app
 from suspensionlab.scoring import comfort
 from suspensionlab.scoring.scores import SCORE_KEYS, scores
-from suspensionlab.vehicle.road4 import full_road, split_wheels
 from suspensionlab.studies.compare.league import league
 from suspensionlab.studies.compare.run import compare, plan
 from suspensionlab.vehicle.comfort import (
@@ -24,6 +23,7 @@ from suspensionlab.vehicle.comfort import (
     vibration_total_value,
 )
 from suspensionlab.vehicle.params import CORNERS, FullCarParams
+from suspensionlab.vehicle.road4 import full_road, split_wheels
 
 POTHOLE = "pothole:0.04x1.0@15:t0=0.1"
 

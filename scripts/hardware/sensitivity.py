@@ -10,10 +10,10 @@ from __future__ import annotations
 import warnings
 
 from suspensionlab import presets
-from suspensionlab.sim.sampled import simulate_sampled
-from suspensionlab.road.events import parse_road_spec
 from suspensionlab.hardware import Hardware
+from suspensionlab.road.events import parse_road_spec
 from suspensionlab.scoring.scores import scores
+from suspensionlab.sim.sampled import simulate_sampled
 
 ROAD = "iso:C@20:len=100"
 
