@@ -500,7 +500,7 @@ def test_local_cluster_serves_no_http(tmp_path):
     import psutil
     from distributed import Client
 
-    from suspensionlab.infra.parallel import local_cluster
+    from suspensionlab.infra.cluster import local_cluster
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         info = client.scheduler_info()

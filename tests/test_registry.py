@@ -161,7 +161,7 @@ def test_compare_in_a_pool_of_any_start_method(method, env_with_examples):
 
 
 def test_compare_on_a_dask_cluster():
-    from suspensionlab.infra.parallel import local_cluster
+    from suspensionlab.infra.cluster import local_cluster
 
     with local_cluster(1) as cluster:
         df = compare(["passive", NAME], ["case1"], budgets="ideal",

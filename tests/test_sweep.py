@@ -218,7 +218,7 @@ def test_sweep_usage_line_names_spec():
 
 def test_scheduler_address(tmp_path):
     """--scheduler ADDRESS: connected to, used, and the connection closed afterwards."""
-    from suspensionlab.infra.parallel import local_cluster
+    from suspensionlab.infra.cluster import local_cluster
 
     spec = tmp_path / "small.toml"
     spec.write_text("[sweep]\nsystems = ['passive']\ncases = [1]\nsamples = 4\nchunk_size = 2\n"

@@ -2,7 +2,8 @@
 
 - :mod:`.checks`: strict argument checks and their one-line messages;
 - :mod:`.outdir`: the rule of every ``--out DIR`` and atomic writes;
-- :mod:`.parallel`: a process pool that dies with its parent, Dask clusters;
+- :mod:`.parallel`: a process pool that dies with its parent, a Dask scheduler's address;
+- :mod:`.cluster`: a local Dask cluster that serves no HTTP;
 - :mod:`.version`, :mod:`.moved` (the old module paths, for one release).
 
 Imports: nothing of the package.

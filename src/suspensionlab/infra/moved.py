@@ -17,7 +17,7 @@ from types import ModuleType
 
 #: old module -> new module
 MOVED: dict[str, str] = {
-    "suspensionlab._cluster": "suspensionlab.infra.parallel",
+    "suspensionlab._cluster": "suspensionlab.infra.cluster",
     "suspensionlab._jit": "suspensionlab.numerics.jit",
     "suspensionlab.analysis": "suspensionlab.sim.analysis",
     "suspensionlab.arena": "suspensionlab.studies.compare.run",

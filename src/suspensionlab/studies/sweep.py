@@ -90,8 +90,9 @@ from ..controllers.registry import run_registered, snapshot
 from ..figures.run import plt, save_both
 from ..infra import outdir
 from ..infra.checks import SpecError, did_you_mean
+from ..infra.cluster import local_cluster
 from ..infra.outdir import atomic_write, atomic_write_text
-from ..infra.parallel import check_scheduler, connect, local_cluster
+from ..infra.parallel import check_scheduler, connect
 from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
 from ..road.profile import Road, from_csv
 from ..road.profile import case as road_case

@@ -6,9 +6,8 @@
 - :mod:`.full`: the full car's road specs and runs.
 """
 
-from .league import relative_to_passive, write_league
 from .run import BUDGETS, Job, compare, plan, run_job
 
-# league is the module (its function is league.league): a face never hides a module
-__all__ = ["compare", "plan", "run_job", "Job", "BUDGETS", "relative_to_passive",
-           "write_league"]
+# the league's tables and figures (matplotlib) are imported where they are written, from
+# .league: `import suspensionlab` runs compare without drawing
+__all__ = ["compare", "plan", "run_job", "Job", "BUDGETS"]

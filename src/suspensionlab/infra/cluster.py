@@ -1,0 +1,72 @@
+"""A local Dask cluster that serves no HTTP at all.
+
+``LocalCluster(dashboard_address=None)`` still starts the scheduler's HTTP server (on
+127.0.0.1:8787, or a random port if that is taken) with its JSON, Prometheus, health and proxy
+routes, and an HTTP server on a random port in every worker: distributed starts them
+unconditionally (dask/distributed#7207, #8136), and no setting turns them off. Here the
+scheduler and the workers are subclasses whose HTTP server is created but never listens, so
+the only sockets are the Dask comms (scheduler, workers, nannies) on 127.0.0.1.
+
+A module of its own, so that ``import suspensionlab`` does not import distributed.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from distributed import Nanny, Scheduler, SpecCluster, Worker
+from distributed.http.routing import RoutingApplication
+from tornado.httpserver import HTTPServer
+
+__all__ = ["local_cluster", "NoHTTPScheduler", "NoHTTPWorker"]
+
+
+class _NoHTTP:
+    """Mixin: an HTTP server object for the code that expects one, bound to no port."""
+
+    def start_http_server(self, routes: Any, dashboard_address: Any, default_port: int = 0,
+                          ssl_options: Any = None) -> None:
+        self.http_application = RoutingApplication([])
+        self.http_server = HTTPServer(self.http_application)
+        self.http_server.address, self.http_server.port = None, None
+
+
+class NoHTTPScheduler(_NoHTTP, Scheduler):
+    """A Dask scheduler without its HTTP server."""
+
+
+class NoHTTPWorker(_NoHTTP, Worker):
+    """A Dask worker without its HTTP server."""
+
+
+def local_cluster(workers: int, silence_logs: int = logging.WARN) -> SpecCluster:
+    """``workers`` single-threaded worker processes (each under a nanny) and a scheduler, all
+    on 127.0.0.1, with no dashboard and no HTTP endpoint.
+
+    Parameters
+    ----------
+    workers : int
+        Number of worker processes.
+    silence_logs : int
+        Log level below which the cluster's log output is dropped.
+
+    Returns
+    -------
+    distributed.SpecCluster
+        Started; close it (or use it as a context manager) when done.
+    """
+    from distributed.worker_memory import parse_memory_limit
+
+    host = "127.0.0.1"
+    scheduler = {"cls": NoHTTPScheduler,
+                 "options": {"host": host, "port": 0, "protocol": "tcp://",
+                             "dashboard": False, "dashboard_address": None}}
+    worker = {"cls": Nanny,
+              "options": {"host": host, "protocol": "tcp://", "nthreads": 1,
+                          "worker_class": NoHTTPWorker, "dashboard": False,
+                          "dashboard_address": None, "silence_logs": silence_logs,
+                          "memory_limit": parse_memory_limit(
+                              "auto", 1, workers, logger=logging.getLogger(__name__))}}
+    return SpecCluster(scheduler=scheduler, workers={i: worker for i in range(workers)},
+                       worker=worker, silence_logs=silence_logs)
