@@ -81,6 +81,8 @@ def _passive_system() -> System:
 
 
 def effective_params(ctrl: Controller | None, prm: Params) -> Params:
+    """``prm`` with the values controller ``ctrl`` fixes (an ablation such as
+    ``nac_nolanding`` fixes kappa_Rh = 0); ``prm`` itself when it fixes none or they hold."""
     fixed = ctrl.fixed if ctrl else {}
     if not fixed or all(getattr(prm, k) == v for k, v in fixed.items()):
         return prm
