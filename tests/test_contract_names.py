@@ -132,6 +132,11 @@ def test_gymnasium_ids():
         assert np.all(np.isfinite(obs))
 
 
+def test_cli_global_options():
+    options = {o for p in typer.main.get_command(app).params for o in getattr(p, "opts", ())}
+    assert {"--version", "--plugin"} <= options
+
+
 @pytest.mark.parametrize("command", sorted(CLI))
 def test_cli_commands_and_their_options(command):
     cmd = typer.main.get_command(app).commands[command]

@@ -327,3 +327,20 @@ def test_the_nac_family_refuses_zero_tire_damping_with_its_reason(name):
         simulate(name, case=1, params={"Ct": 0.0})
     with pytest.raises(ValueError, match="landing tire"):
         simulate_batch(name, [{"Ct": 0.0}], case=1)
+
+
+# --- the command line -----------------------------------------------------------------------
+
+def test_the_command_line_imports_a_controller_module(tmp_path):
+    from typer.testing import CliRunner
+
+    from suspensionlab.apps.cli import app
+
+    r = CliRunner().invoke(app, ["--plugin", str(EXAMPLES / "pressure_skyhook.py"), "run",
+                                 "--case", "1", "--system", NAME, "--t-end", "0.5", "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["max_abs_xs"] == simulate(NAME, case=1, t_end=0.5).metrics[
+        "max_abs_xs"]
+    r = CliRunner().invoke(app, ["--plugin", "no_such_module_here", "params"])
+    assert r.exit_code == 2
+    assert "--plugin: controller module 'no_such_module_here' cannot be imported" in r.output

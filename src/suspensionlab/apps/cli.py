@@ -20,6 +20,7 @@ from typer.core import TyperGroup
 
 from .. import presets
 from ..api import simulate
+from ..controllers.registry import load_module
 from ..figures.run import plot_controller, plot_run
 from ..infra.checks import SpecError
 from ..infra.outdir import (
@@ -150,9 +151,23 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
+def _plugins(targets: list[str] | None) -> list[str] | None:
+    for t in targets or ():
+        try:
+            load_module(t)
+        except ValueError as exc:
+            _fail(f"--plugin: {exc}")
+    return targets
+
+
 @app.callback()
 def _app(version: bool = typer.Option(False, "--version", is_eager=True, callback=_version,
-                                      help="print the version and exit")) -> None:
+                                      help="print the version and exit"),
+         plugin: list[str] = typer.Option(
+             None, "--plugin", callback=_plugins, metavar="MODULE|FILE.py",
+             help="import a module or .py file that registers controllers (repeatable), "
+                  "e.g. --plugin examples/pressure_skyhook.py compare --controllers "
+                  "passive,pressure_skyhook")) -> None:
     """Simulate the NAC electrohydraulic quarter-car active suspension."""
 
 

@@ -20,6 +20,7 @@ from .registry import (
     ENTRY_POINT_GROUP,
     get,
     is_builtin,
+    load_module,
     names,
     register,
     restore,
@@ -30,4 +31,4 @@ from .registry import (
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "Controller", "Law",
            "GainSet", "gain", "BASE_OUTPUTS", "MEASURABLE", "ENTRY_POINT_GROUP", "snapshot",
-           "restore", "run_registered", "is_builtin"]
+           "restore", "run_registered", "is_builtin", "load_module"]

@@ -26,10 +26,15 @@ The law's calling convention (docs/controllers.md has a worked example)::
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
+import os
+import sys
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from functools import partial
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -41,7 +46,7 @@ from ..model.params import Params
 from .base import MEASURABLE, Controller, Law, no_projection, no_signals
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "ENTRY_POINT_GROUP",
-           "snapshot", "restore", "run_registered", "is_builtin"]
+           "snapshot", "restore", "run_registered", "is_builtin", "load_module"]
 
 #: The entry-point group of controller plugins. Each entry point names a :class:`Controller`,
 #: or a callable that registers its controllers (and may return one to register).
@@ -215,6 +220,35 @@ def _load_plugins() -> None:
             warnings.warn(f"suspensionlab: controller plugin {ep.name!r} ({ep.value}) "
                           f"failed to load: {type(exc).__name__}: {exc}", RuntimeWarning,
                           stacklevel=2)
+
+
+def load_module(target: str) -> ModuleType:
+    """Import ``target`` for the controllers it registers: a module name (``my_controllers``,
+    found on ``sys.path`` and in the current folder) or the path of a ``.py`` file, whose
+    folder is then put on ``sys.path`` so that worker processes import it by name too.
+
+    Raises
+    ------
+    ValueError
+        The module cannot be found or fails on import; the message names it and the cause.
+    """
+    if not isinstance(target, str) or not target.strip():
+        raise ValueError(f"a controller module is a module name or a .py file (got "
+                         f"{shown(target)})")
+    path = Path(target).expanduser()
+    if target.endswith(".py") or os.sep in target:
+        if not path.is_file():
+            raise ValueError(f"controller module {target!r}: no such .py file")
+        folder, name = str(path.resolve().parent), path.stem
+    else:
+        folder, name = os.getcwd(), target
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    try:
+        return importlib.import_module(name)
+    except Exception as exc:  # anything the user's module raises is named in one line
+        raise ValueError(f"controller module {target!r} cannot be imported: "
+                         f"{type(exc).__name__}: {exc}") from None
 
 
 def names() -> tuple[str, ...]:
