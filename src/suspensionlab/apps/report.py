@@ -1,5 +1,5 @@
 """``suspensionlab reproduce``: every figure and number of the paper's section 4, side by side
-with the paper, as report.md, a self-contained report.html, metrics.json and runs/*.parquet.
+with the paper, as report.md, a self-contained report.html, metrics.json and ``runs/*.parquet``.
 
 The report is built in a temporary sibling directory and renamed into place, so an interrupted
 run never leaves a half-written report.
