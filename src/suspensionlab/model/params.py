@@ -55,6 +55,11 @@ class ParameterError(ValueError):
 
     The message is always one line of at most :data:`MAX_MESSAGE` characters, whatever the
     input (a 10 MB value or 700 000 unknown keys included).
+
+    Parameters
+    ----------
+    message : object
+        What is wrong; made one line of at most :data:`MAX_MESSAGE` characters.
     """
 
     def __init__(self, message: object = "") -> None:
@@ -393,6 +398,12 @@ allowed range [1, 100000] (got -1.0)
     def replace(self, **changes: Any) -> Params:
         """A validated copy with some fields changed.
 
+        Parameters
+        ----------
+        **changes
+            Field name = new value (the field's unit, as :class:`Params` lists it); validated
+            like ``Params(...)``.
+
         Raises
         ------
         ParameterError
@@ -547,6 +558,13 @@ def read_toml(path: Path, error: type[ValueError], what: str,
 
 def load_params(path: str | os.PathLike[str], base: Params | None = None) -> Params:
     """Read overrides from a TOML file: top-level keys or a ``[params]`` table.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file (at most :data:`MAX_FILE_BYTES`).
+    base : Params, optional
+        The parameters the file's values override (default: the defaults).
 
     Raises
     ------

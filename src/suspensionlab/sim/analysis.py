@@ -21,6 +21,20 @@ def jacobian(system: str, params: Params | dict | None = None, x: np.ndarray | N
     ``params``: a Params, a dict of overrides or a TOML path (as :func:`simulate` takes).
     ``p``: the compiled parameter vector to use instead of ``system.pack(params)`` (e.g. a
     controller designed for ``params`` on a plant whose entries differ).
+
+    Parameters
+    ----------
+    system : {"passive", "nac", "annc", ...}
+        The system's name (``suspensionlab.sim.systems.get_system``).
+    params : Params, dict of overrides or path to a TOML file, optional
+        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+    x : ndarray, optional
+        The state (SI units, the system's ``state_names``) to linearise at (default: static
+        equilibrium).
+    rel_step : float
+        Central-difference step, relative to each state's typical scale.
+    p : ndarray, optional
+        The compiled parameter vector to use instead of ``system.pack(params)``.
     """
 
     s = get_system(system)
@@ -49,13 +63,29 @@ def jacobian(system: str, params: Params | dict | None = None, x: np.ndarray | N
 
 
 def closed_loop_eigenvalues(system: str, params: Params | dict | None = None) -> np.ndarray:
-    """Eigenvalues (1/s) of the linearised closed loop, fastest first."""
+    """Eigenvalues (1/s) of the linearised closed loop, fastest first.
+
+    Parameters
+    ----------
+    system : {"passive", "nac", "annc", ...}
+        The system's name (``suspensionlab.sim.systems.get_system``).
+    params : Params, dict of overrides or path to a TOML file, optional
+        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+    """
     ev = np.linalg.eigvals(jacobian(system, params))
     return ev[np.argsort(-np.abs(ev))]
 
 
 def fastest_mode(system: str, params: Params | dict | None = None) -> tuple[float, float]:
-    """(natural frequency rad/s, damping ratio) of the fastest oscillatory mode."""
+    """(natural frequency rad/s, damping ratio) of the fastest oscillatory mode.
+
+    Parameters
+    ----------
+    system : {"passive", "nac", "annc", ...}
+        The system's name (``suspensionlab.sim.systems.get_system``).
+    params : Params, dict of overrides or path to a TOML file, optional
+        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+    """
     ev = closed_loop_eigenvalues(system, params)
     osc = ev[np.abs(ev.imag) > 1e-9]
     if osc.size == 0:

@@ -37,7 +37,15 @@ MAX_BATCH_BYTES = 2 * 2**30
 
 def bytes_per_run(system: str, n_out: int) -> int:
     """Bytes one variant needs on an output grid of ``n_out`` samples: its kept signals
-    and, while it is integrated, its states and outputs."""
+    and, while it is integrated, its states and outputs.
+
+    Parameters
+    ----------
+    system : {"passive", "nac", "annc", ...}
+        The system's name (``suspensionlab.sim.systems.get_system``).
+    n_out : int
+        Samples of the output grid.
+    """
     sysm = get_system(system)
     return 8 * n_out * (len(SIGNALS) + len(sysm.state_names) + len(sysm.output_names))
 
@@ -144,7 +152,15 @@ def _variant_list(variants) -> list[dict[str, Any]]:
 
 
 def validate_variants(variants: Sequence[Mapping[str, Any]], base: Params) -> list[Params]:
-    """Every variant as validated Params; the error names the variant and the field."""
+    """Every variant as validated Params; the error names the variant and the field.
+
+    Parameters
+    ----------
+    variants : sequence of mapping
+        Parameter overrides, one mapping per variant.
+    base : Params
+        The parameters each variant overrides.
+    """
     out = []
     for i, v in enumerate(variants):
         try:
@@ -181,6 +197,8 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     method : {"dopri5", "rosenbrock", "auto"}
         The integrator, as in :func:`suspensionlab.simulate`. Each variant's row is
         bit-identical to its single run.
+    params : Params, dict of overrides or path to a TOML file, optional
+        The base every variant overrides (default: the calibrated defaults).
 
     Returns
     -------

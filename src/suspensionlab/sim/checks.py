@@ -54,7 +54,15 @@ UNPHYSICAL_MODE = 1e5
 
 
 def resolve_road(case: int | None, road: Road | None) -> Road:
-    """The road of ``case`` (1-4) or ``road``; neither: Case 1; both: ValueError."""
+    """The road of ``case`` (1-4) or ``road``; neither: Case 1; both: ValueError.
+
+    Parameters
+    ----------
+    case : int or None
+        The paper's Case 1-4.
+    road : Road or None
+        A road built with :mod:`suspensionlab.road`.
+    """
     if road is not None and case is not None:
         raise ValueError("give either case= or road=, not both")
     if road is not None:
@@ -71,7 +79,15 @@ def resolve_road(case: int | None, road: Road | None) -> Road:
 
 
 def output_grid(t_end: float, dt_out: float) -> np.ndarray:
-    """The uniform output grid 0, dt_out, ..., (nearest multiple of dt_out to t_end)."""
+    """The uniform output grid 0, dt_out, ..., (nearest multiple of dt_out to t_end).
+
+    Parameters
+    ----------
+    t_end : float
+        Final time, s.
+    dt_out : float
+        Output grid spacing, s.
+    """
     n_out = int(round(t_end / dt_out)) + 1
     return np.linspace(0.0, (n_out - 1) * dt_out, n_out)
 
@@ -79,7 +95,21 @@ def output_grid(t_end: float, dt_out: float) -> np.ndarray:
 def check_solver(atol_scale: Any, max_steps: Any, backend: str, method: str,
                  scipy_method: Any) -> tuple[float | None, int, str | None]:
     """The solver arguments shared by the quarter and the full car, checked: (atol_scale,
-    max_steps, scipy_method)."""
+    max_steps, scipy_method).
+
+    Parameters
+    ----------
+    atol_scale : float, optional
+        Absolute tolerance relative to each state's scale, in [1e-20, 1].
+    max_steps : int
+        Most integrator steps the run may take.
+    backend : {"numba", "scipy"}
+        The engine.
+    method : str
+        The numba integrator ("dopri5", "rk4", "rosenbrock", "auto").
+    scipy_method : str, optional
+        The ``solve_ivp`` method (scipy backend only; default "RK45").
+    """
     if atol_scale is not None:
         atol_scale = check_real("atol_scale", atol_scale)
         if not 1e-20 <= atol_scale <= 1.0:  # a scale of each state's typical size
@@ -98,7 +128,21 @@ def check_solver(atol_scale: Any, max_steps: Any, backend: str, method: str,
 
 def check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float,
                    dt: float | None = None) -> tuple[float, float, float, float, float | None]:
-    """The time and tolerance arguments as floats, checked (types, ranges, dt_out <= t_end)."""
+    """The time and tolerance arguments as floats, checked (types, ranges, dt_out <= t_end).
+
+    Parameters
+    ----------
+    t_end : float
+        Final time, s.
+    dt_out : float
+        Output grid spacing, s.
+    rtol : float
+        Relative tolerance, in [1e-13, 0.1].
+    max_step : float
+        Largest step of the adaptive methods, s.
+    dt : float, optional
+        The fixed step of rk4, s.
+    """
     t_end = check_real("t_end", t_end, "s")
     dt_out = check_real("dt_out", dt_out, "s")
     rtol = check_real("rtol", rtol)
@@ -113,7 +157,17 @@ def check_numbers(t_end: float, dt_out: float, rtol: float, max_step: float,
 
 
 def check_output_size(t_end: float, dt_out: float, n_signals: int) -> int:
-    """The number of output samples; refuse an output grid larger than MAX_RESULT_BYTES."""
+    """The number of output samples; refuse an output grid larger than MAX_RESULT_BYTES.
+
+    Parameters
+    ----------
+    t_end : float
+        Final time, s.
+    dt_out : float
+        Output grid spacing, s.
+    n_signals : int
+        Signals kept per sample.
+    """
     n = t_end / dt_out + 1.0
     size = n * (n_signals + 8) * 8.0  # states, outputs and the metrics' temporaries
     if not size <= MAX_RESULT_BYTES:
@@ -125,6 +179,21 @@ def check_output_size(t_end: float, dt_out: float, n_signals: int) -> int:
 
 
 def refuse_steps(needed: float, why: str, t_end: float, max_steps: int, advice: str) -> None:
+    """Refuse (ValueError) a run that needs more than ``max_steps`` steps.
+
+    Parameters
+    ----------
+    needed : float
+        Steps the run needs (an estimate).
+    why : str
+        The start of the message: what needs them.
+    t_end : float
+        Final time, s.
+    max_steps : int
+        Most steps the run may take.
+    advice : str
+        The end of the message: what to change.
+    """
     if needed > max_steps:
         raise ValueError(f"{why} at least {needed:.3g} steps for t_end = {t_end:g} s, more "
                          f"than max_steps = {max_steps}: {advice}")
@@ -138,6 +207,29 @@ def check_work(system: str, prm: Params, t_end: float, n_out: int, n_bps: int, m
     The linearised loop's fastest mode fixes the largest stable step of an explicit method
     (e.g. the printed Vt puts it at 8e10 rad/s). The check is at rest only: it is necessary,
     not sufficient (the loop is stiffer where the actuator saturates or the wheel lands).
+
+    Parameters
+    ----------
+    system : str
+        The system's name.
+    prm : Params
+        The parameters of the run.
+    t_end : float
+        Final time, s.
+    n_out : int
+        Samples of the output grid.
+    n_bps : int
+        Breakpoints of the road (each one costs rk4 an extra step).
+    method : str
+        The integrator.
+    dt : float or None
+        The rk4 step, s.
+    max_step : float
+        Largest step of the adaptive methods, s.
+    max_steps : int
+        Most steps the run may take.
+    explicit : bool
+        Whether the integrator is explicit (then its stability limit is checked).
     """
 
     if method == "rk4":
@@ -164,6 +256,19 @@ def check_work(system: str, prm: Params, t_end: float, n_out: int, n_bps: int, m
 
 
 def initial_state(sysm, prm: Params, x0: Any, xlim: np.ndarray) -> np.ndarray:
+    """The initial state: rest, with the states that ``x0`` names set to its values (checked).
+
+    Parameters
+    ----------
+    sysm : System
+        The compiled system.
+    prm : Params
+        The parameters of the run.
+    x0 : dict of str to float, or None
+        Initial values of some states by name, SI units (None: rest at static equilibrium).
+    xlim : ndarray
+        Per state, the magnitude at which a run counts as diverged.
+    """
     x_init = sysm.initial_state(prm)
     if x0 is None:
         return x_init
@@ -188,7 +293,15 @@ def initial_state(sysm, prm: Params, x0: Any, xlim: np.ndarray) -> np.ndarray:
 
 def road_end_note(rd: Road, t_end: float) -> float | None:
     """A table road that ends before t_end holds its last value after it: warn, and return
-    the time it ends (kept in ``Result.diagnostics["road_held_after_s"]``)."""
+    the time it ends (kept in ``Result.diagnostics["road_held_after_s"]``).
+
+    Parameters
+    ----------
+    rd : Road
+        The road of the run.
+    t_end : float
+        Final time of the run, s.
+    """
     import warnings
 
     try:

@@ -189,11 +189,23 @@ class Result(SignalAccess):
         return pd.DataFrame({c: self.signals[c] for c in self.columns})
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV, atomically."""
+        """Write the time series as CSV, atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write.
+        """
         return atomic_write(path, lambda f: self.to_dataframe().to_csv(f, index=False))
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Write the time series as Parquet, atomically."""
+        """Write the time series as Parquet, atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write.
+        """
         return atomic_write(path, lambda f: self.to_dataframe().to_parquet(f, index=False),
                             binary=True)
 
@@ -204,7 +216,13 @@ class Result(SignalAccess):
 
 def json_safe(obj: Any) -> Any:
     """``obj`` with NaN and infinities replaced by None and NumPy scalars and arrays made
-    Python, recursively, so that ``json.dumps(..., allow_nan=False)`` accepts it."""
+    Python, recursively, so that ``json.dumps(..., allow_nan=False)`` accepts it.
+
+    Parameters
+    ----------
+    obj : object
+        A dict, list, tuple, NumPy array or scalar, or anything else (kept).
+    """
     if isinstance(obj, dict):
         return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -225,10 +243,27 @@ def atomic_write(path: str | Path, writer, binary: bool = False) -> Path:
 
     The file ends with the mode a plain write would give (``0o666 & ~umask``; a file it
     replaces keeps its mode). See :func:`suspensionlab.outdir.atomic_write`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    writer : callable
+        Called with the open temporary file; writes the content.
+    binary : bool
+        Open the file in binary mode (default text, UTF-8).
     """
     return _outdir.atomic_write(path, writer, binary=binary)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically, with a plain write's mode."""
+    """Write ``text`` (UTF-8) to ``path`` atomically, with a plain write's mode.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    text : str
+        Its content.
+    """
     return _outdir.atomic_write(path, lambda f: f.write(text))

@@ -113,7 +113,19 @@ def _ctrl_step_template(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt):
 
 
 def _nac_step_template(xc, meas, p, dt):
-    """One sample of the NAC on the measurements (xs, vs, xu, vu, PL, Av, xr, vr)."""
+    """One sample of the NAC on the measurements (xs, vs, xu, vu, PL, Av, xr, vr).
+
+    Parameters
+    ----------
+    xc : ndarray
+        The controller's states (filter, landing tire, RBF weights, beta_hat), advanced in place.
+    meas : ndarray
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    p : ndarray
+        The compiled parameter vector (``pack(params)``).
+    dt : float
+        The sample period, s.
+    """
     n = xc.shape[0]
     wk = np.empty(cnac.N_WORK)
     return CTRL_STEP(0.0, meas, xc, p, dt, np.empty(n), wk, np.empty(n), np.empty(n),
@@ -122,7 +134,25 @@ def _nac_step_template(xc, meas, p, dt):
 
 @jit
 def open_loop_rhs(t, ts, x, p, road, dx, wk):
-    """The plant alone (eqs. 1-10) driven by the held current p[U_EXT] (mA)."""
+    """The plant alone (eqs. 1-10) driven by the held current p[U_EXT] (mA).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    ts : float
+        The time that selects the road's active components (inside the current step).
+    x : ndarray
+        The plant state xs, vs, xu, vu, PL, Av (SI units).
+    p : ndarray
+        The compiled parameter vector; ``p[U_EXT]`` is the held valve current, mA.
+    road : tuple of ndarray
+        The road's arrays (:attr:`Road.arrays`).
+    dx : ndarray
+        Written: dx/dt.
+    wk : ndarray
+        Work space (unused).
+    """
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
     plant_rhs(x, p[U_EXT], tire_force(x[2], x[3], xr, vr, p), p, dx)
 
@@ -265,7 +295,13 @@ def _bindings(law) -> dict:
 
 def controller_stepper(law):
     """``step(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt) -> u``: one sample of a controller
-    law (:func:`_ctrl_step_template`), compiled and cached per law name."""
+    law (:func:`_ctrl_step_template`), compiled and cached per law name.
+
+    Parameters
+    ----------
+    law : Law
+        The controller law (:class:`suspensionlab.controllers.Law`), compiled once per name.
+    """
     if law.name not in _CTRL_STEPS:
         _CTRL_STEPS[law.name] = specialise(_ctrl_step_template, f"ctrl_step_{law.name}",
                                            **_bindings(law))
@@ -297,7 +333,15 @@ def _measurement(name: str, v) -> float:
 
 
 class DiscreteNAC:
-    """The NAC (or, with ``filtered=False``, the ANNC) as a discrete-time controller."""
+    """The NAC (or, with ``filtered=False``, the ANNC) as a discrete-time controller.
+
+    Parameters
+    ----------
+    params : Params, dict of overrides or path to a TOML file, optional
+        The controller's parameters (default: the calibrated defaults).
+    filtered : bool
+        True: the NAC (with the nonlinear filter, docs/model.md section 4); False: the ANNC.
+    """
 
     def __init__(self, params: Params | dict | None = None, filtered: bool = True):
         if not isinstance(filtered, (bool, np.bool_)):
@@ -318,6 +362,14 @@ class DiscreteNAC:
 
         measurements: xs, vs (m, m/s), xu, vu, PL (Pa), Av (m^2), xr, vr, by name or in
         that order.
+
+        Parameters
+        ----------
+        measurements : mapping of str to float, or array of 8 floats
+            xs, vs (m, m/s), xu, vu (m, m/s), PL (Pa), Av (m^2), xr, vr (m, m/s), by name or in
+            that order.
+        dt : float
+            The sample period, s, in (0, 1].
         """
         dt = check_real("dt", dt, "s")
         if dt > 1.0:
@@ -346,7 +398,13 @@ LIMIT_CYCLE_SHARE_OF_RATING = 0.05
 
 def limit_cycle_threshold_mA(u_max_mA: float | None) -> float:
     """The r.m.s. current (mA) above which a sampled run's current limit-cycles: 5 % of the
-    rating, at most the unrated 1 mA."""
+    rating, at most the unrated 1 mA.
+
+    Parameters
+    ----------
+    u_max_mA : float or None
+        The valve's current rating, mA (None: unrated).
+    """
 
     if u_max_mA is None:
         return LIMIT_CYCLE_THRESHOLD_MA
@@ -355,7 +413,18 @@ def limit_cycle_threshold_mA(u_max_mA: float | None) -> float:
 
 def resolve_hardware(hardware, prm: Params, **keywords) -> Hardware:
     """The Hardware of a run: the profile or object given, with the keywords that are not
-    None applied over it."""
+    None applied over it.
+
+    Parameters
+    ----------
+    hardware : Hardware, str, dict or None
+        A :class:`~suspensionlab.hardware.Hardware`, a profile name, a dict of its fields, or
+        None (the defaults).
+    prm : Params
+        The parameters of the run (a profile may depend on them).
+    **keywords
+        Hardware fields to change; those left unset keep the value of ``hardware``.
+    """
     if hardware is None:
         hw = Hardware()
     elif isinstance(hardware, Hardware):

@@ -106,6 +106,7 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
         mode, is refused before it starts.
     x0 : dict, optional
         Initial values of some states by name (default: rest at static equilibrium).
+
     Returns
     -------
     Result
@@ -218,7 +219,29 @@ def build_result(sysm, rd: Road, prm: Params, t_out, X, Y, stats,
                  system_name: str | None = None) -> Result:
     """A Result from the states X and outputs Y on the grid t_out; the base columns first,
     then (for controllers) their internal states and signals. ``system_name`` replaces the
-    system's name (e.g. "nac_sampled")."""
+    system's name (e.g. "nac_sampled").
+
+    Parameters
+    ----------
+    sysm : System
+        The compiled system that ran.
+    rd : Road
+        The road it ran on.
+    prm : Params
+        The parameters it ran with.
+    t_out : ndarray
+        The output grid, s.
+    X : ndarray
+        The states on the grid, one row per sample.
+    Y : ndarray
+        The outputs (derived signals) on the grid, one row per sample.
+    stats : SolverStats
+        What the integrator did.
+    diagnostics : dict, optional
+        Checks made by the producer (kept in ``Result.diagnostics``).
+    system_name : str, optional
+        The name the Result carries instead of the system's (e.g. "nac_sampled").
+    """
     sig: dict[str, Any] = {"t": t_out}
     for i, name in enumerate(sysm.state_names):
         sig[name] = X[:, i]
