@@ -74,6 +74,17 @@ def bump(height: float, length: float, speed: float, t0: float = T0) -> Road:
     xr = H/2 (1 - cos(2 pi v (t - t0) / L)) on [t0, t0 + L/v), 0 elsewhere; xr and vr are 0
     at both edges (vr peaks at pi H v / L a quarter of the way in). The paper's Case 2
     bump (a = 2.5 cm, 16 pi rad/s from 0.5 s) is ``bump(0.05, 2.5, 20.0)``.
+
+    Parameters
+    ----------
+    height : float
+        Peak height H, m, > 0.
+    length : float
+        Length L along the road, m, > 0.
+    speed : float
+        Vehicle speed, m/s, 0 < speed <= 100.
+    t0 : float
+        When the wheel reaches the event, s, >= 0.
     """
 
     (h, ln), v, t0 = _event_args("bump", (("height", height), ("length", length)), speed, t0)
@@ -89,6 +100,17 @@ def pothole(depth: float, length: float, speed: float, t0: float = T0) -> Road:
 
     xr = -D/2 (1 - cos(2 pi v (t - t0) / L)) on [t0, t0 + L/v), 0 elsewhere; the wheel is
     assumed to follow the pothole's floor (no bridging of a short hole by the tyre).
+
+    Parameters
+    ----------
+    depth : float
+        Peak depth D, m, > 0.
+    length : float
+        Length L along the road, m, > 0.
+    speed : float
+        Vehicle speed, m/s, 0 < speed <= 100.
+    t0 : float
+        When the wheel reaches the event, s, >= 0.
     """
 
     (d, ln), v, t0 = _event_args("pothole", (("depth", depth), ("length", length)), speed, t0)
@@ -104,6 +126,17 @@ def step(height: float, speed: float, t0: float = T0, ramp_length: float = RAMP_
 
     xr = H/2 (1 - cos(pi v (t - t0) / Lr)) on [t0, t0 + Lr/v), then H for ever; xr and vr are
     continuous at both ends of the ramp and vr peaks at pi H v / (2 Lr) half-way up.
+
+    Parameters
+    ----------
+    height : float
+        Step height H, m (> 0 up, < 0 down, nonzero).
+    speed : float
+        Vehicle speed, m/s, 0 < speed <= 100.
+    t0 : float
+        When the wheel reaches the event, s, >= 0.
+    ramp_length : float
+        Length Lr of the half-cosine ramp, m, > 0.
     """
 
     h = check_range("step height (m)", height)
@@ -175,7 +208,13 @@ class RoadSpec:
         return dict(self.args)
 
     def build(self, seed: int | None = None) -> Road:
-        """The Road. ``seed`` is used by a seeded spec that does not fix its own seed."""
+        """The Road. ``seed`` is used by a seeded spec that does not fix its own seed.
+
+        Parameters
+        ----------
+        seed : int, optional
+            The random seed of an ISO road whose spec gives none (``:seed=``); ignored otherwise.
+        """
         kw = self.kwargs
         if self.seeded and not self.seed_given and seed is not None:
             kw["seed"] = seed
@@ -274,6 +313,11 @@ def parse_road_spec(text: str) -> RoadSpec:
 
     >>> parse_road_spec("bump:0.05x2.5@20").build().name
     'bump-0.05x2.5m-20mps'
+
+    Parameters
+    ----------
+    text : str
+        The spec, e.g. ``"iso:C@20:seed=3"`` or ``"bump:0.05x2.5@20"``.
     """
     if not isinstance(text, str):
         raise ValueError(f"road spec must be a string (got {text!r})")

@@ -59,7 +59,15 @@ _BLOCK = 1024  # synthesis block: samples per block and components per chunk
 
 
 def speed_value(name: str, value: object) -> float:
-    """A vehicle speed in m/s: 0 < v <= 100 (a larger value is likely km/h)."""
+    """A vehicle speed in m/s: 0 < v <= 100 (a larger value is likely km/h).
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        The speed, m/s.
+    """
     v = check_range(name, value, gt=0.0)
     if v > MAX_SPEED:
         raise ValueError(f"{name} must be <= {MAX_SPEED:g} m/s (got {v:g}; 100 m/s is 360 km/h: "
@@ -68,7 +76,13 @@ def speed_value(name: str, value: object) -> float:
 
 
 def class_name(value: object) -> str:
-    """The class letter A-H of ``value`` (case-insensitive), or a one-line error."""
+    """The class letter A-H of ``value`` (case-insensitive), or a one-line error.
+
+    Parameters
+    ----------
+    value : object
+        A class letter (str, any case, surrounding spaces ignored).
+    """
     if isinstance(value, str) and value.strip().upper() in GD0:
         return value.strip().upper()
     raise ValueError(f"ISO 8608 road class must be one of A-H (got {value!r})")
@@ -122,7 +136,17 @@ def psd(n: np.ndarray | float, road_class: str, w: float = 2.0) -> np.ndarray:
 
 def band_integral(road_class: str, n_lo: np.ndarray | float, n_hi: np.ndarray | float,
                   w: float = 2.0) -> np.ndarray:
-    """The integral of Gd(n) from n_lo to n_hi (m^2): the variance a band holds."""
+    """The integral of Gd(n) from n_lo to n_hi (m^2): the variance a band holds.
+
+    Parameters
+    ----------
+    road_class : str
+        ISO 8608 class letter, A-H.
+    n_lo, n_hi : float or ndarray
+        The band's edges, cycles/m.
+    w : float
+        Waviness, the PSD's exponent: Gd(n) = Gd(n0) (n / n0)^-w (ISO 8608: 2).
+    """
     g = gd0(road_class)
     w = _waviness(w)
     lo = np.asarray(n_lo, dtype=float)
@@ -145,6 +169,13 @@ def default_components(length: float, n_min: float = N_MIN, n_max: float = N_MAX
 
     dn <= 1 / length keeps the sum from repeating within the road (its beat period is 1 / dn)
     and puts at least one component in every frequency bin a record of that length resolves.
+
+    Parameters
+    ----------
+    length : float
+        Length of the road, m.
+    n_min, n_max : float
+        The band of spatial frequencies, cycles/m.
     """
     return max(MIN_COMPONENTS, math.ceil((n_max - n_min) * length - 1e-9))
 
@@ -155,6 +186,17 @@ def components(road_class: str, n_min: float = N_MIN, n_max: float = N_MAX,
 
     N equal bins of [n_min, n_max]; n_i is the centre of bin i and a_i = sqrt(2 G_i), G_i the
     integral of Gd over the bin, so sum a_i^2 / 2 is the band's variance exactly.
+
+    Parameters
+    ----------
+    road_class : str
+        ISO 8608 class letter, A-H.
+    n_min, n_max : float
+        The band of spatial frequencies, cycles/m.
+    n_components : int
+        The number N of equal bins (components), >= 1.
+    w : float
+        Waviness, the PSD's exponent: Gd(n) = Gd(n0) (n / n0)^-w (ISO 8608: 2).
     """
     lo, hi = _band(n_min, n_max)
     n = check_count("n_components", n_components, ge=1)
@@ -198,6 +240,19 @@ def synthesize(n: np.ndarray, a: np.ndarray, phi: np.ndarray, h: float, m: int) 
     x_j = (b B + r) h: e^{i 2 pi n x_j} = e^{i 2 pi n b B h} e^{i 2 pi n r h}, so the sum is
     (blocks x components) @ (components x B), with every phase computed directly (no
     recurrence, so no drift along the road).
+
+    Parameters
+    ----------
+    n : ndarray
+        The components' spatial frequencies, cycles/m.
+    a : ndarray
+        Their amplitudes, m.
+    phi : ndarray
+        Their phases, rad.
+    h : float
+        Sample spacing, m.
+    m : int
+        Number of samples.
     """
     bsz = min(_BLOCK, math.isqrt(m - 1) + 1)  # ~sqrt(m): as few exponentials as possible
     nb = -(-m // bsz)
@@ -213,13 +268,31 @@ def synthesize(n: np.ndarray, a: np.ndarray, phi: np.ndarray, h: float, m: int) 
 
 
 def slope(n: np.ndarray, a: np.ndarray, phi: np.ndarray, x: float) -> float:
-    """dz/dx of the harmonic sum at one x (m/m)."""
+    """dz/dx of the harmonic sum at one x (m/m).
+
+    Parameters
+    ----------
+    n : ndarray
+        The components' spatial frequencies, cycles/m.
+    a : ndarray
+        Their amplitudes, m.
+    phi : ndarray
+        Their phases, rad.
+    x : float
+        Position along the road, m.
+    """
     return float(-np.sum(a * 2.0 * math.pi * n * np.sin(2.0 * math.pi * n * x + phi)))
 
 
 def plan_profile(road_class: str, length: object, seed: object, n_min: object, n_max: object,
           n_components: object, dx: object, phases: object, w: object):
-    """Validate everything once, refuse oversized work, return the synthesis inputs."""
+    """Validate everything once, refuse oversized work, return the synthesis inputs.
+
+    Parameters
+    ----------
+    road_class, length, seed, n_min, n_max, n_components, dx, phases, w
+        The arguments of :func:`profile`, as given (checked here).
+    """
     road_class = class_name(road_class)
     lo, hi = _band(n_min, n_max)
     w = _waviness(w)
@@ -356,6 +429,17 @@ def classify(x: np.ndarray, z: np.ndarray, n_min: float = N_MIN, n_max: float = 
     log-mean of G_band (n_band / n0)^w, the least-squares fit of a line of slope -w on log
     axes. The class is the one whose limits contain that Gd(n0). On generated profiles the fit
     reads 1.04-1.06 x the class's Gd(n0) (docs/roads.md).
+
+    Parameters
+    ----------
+    x : ndarray
+        Positions along the road, m, uniformly spaced and increasing (>= 64 samples).
+    z : ndarray
+        Heights at ``x``, m.
+    n_min, n_max : float
+        The band of spatial frequencies, cycles/m.
+    w : float
+        Waviness, the PSD's exponent: Gd(n) = Gd(n0) (n / n0)^-w (ISO 8608: 2).
     """
     from scipy.signal import welch
 

@@ -41,7 +41,26 @@ metres (a larger value is almost always millimetres or an absolute elevation).""
 
 @dataclass(frozen=True)
 class Road:
-    """An immutable road profile. Build one with the functions of this module."""
+    """An immutable road profile. Build one with the functions of this module.
+
+    Parameters
+    ----------
+    name : str
+        Short name (``case2``, ``bump-0.05x2.5m-20mps``, ...).
+    windows : ndarray, shape (k, 4)
+        Raised-cosine windows t0, t1 (s), a (m), omega (rad/s): xr = a (1 - cos(omega t)) on
+        [t0, t1), the form of the paper's Cases (section 4).
+    sines : ndarray, shape (k, 5)
+        Sines t0, t1 (s), a (m), omega (rad/s), phase (rad): xr = a sin(omega (t - t0) + phase)
+        on [t0, t1).
+    table_t : ndarray, shape (n,)
+        Times of a sampled table road, s, strictly increasing (empty: none).
+    table_c : ndarray, shape (4, n - 1)
+        The cubic (PCHIP) of each interval of the table, highest power first: xr = ((c0 dt + c1)
+    dt + c2) dt + c3 with dt = t - table_t[k] (m/s^3, m/s^2, m/s, m).
+    description : str
+        One line saying what the road is.
+    """
 
     name: str
     windows: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # t0, t1, a, w
@@ -80,7 +99,13 @@ class Road:
                 np.ascontiguousarray(self.table_c, dtype=float))
 
     def breakpoints(self, t_end: float) -> np.ndarray:
-        """Sorted times in (0, t_end) where the road's formula changes."""
+        """Sorted times in (0, t_end) where the road's formula changes.
+
+        Parameters
+        ----------
+        t_end : float
+            Final time of the run, s.
+        """
         pts = list(self.windows[:, :2].ravel()) + list(self.sines[:, :2].ravel())
         if self.table_t.size:
             pts += [self.table_t[0], self.table_t[-1]]
@@ -111,6 +136,11 @@ class Road:
     def check_t_end(self, t_end: float) -> None:
         """Refuse a simulation that would run past the end of a table road.
 
+        Parameters
+        ----------
+        t_end : float
+            Final time of the run, s.
+
         Raises
         ------
         ValueError
@@ -129,7 +159,18 @@ class Road:
 
 @jit
 def road_eval(t, ts, windows, sines, table_t, table_c):
-    """xr(t), vr(t): the sum of the road's components active at the selection time ts."""
+    """xr(t), vr(t): the sum of the road's components active at the selection time ts.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    ts : float
+        The time that selects the active components (a time inside the current step, so that a
+        step never mixes two windows).
+    windows, sines, table_t, table_c : ndarray
+        The road's arrays (:attr:`Road.arrays`; the fields of :class:`Road`).
+    """
     xr = 0.0
     vr = 0.0
     for i in range(windows.shape[0]):
@@ -169,12 +210,30 @@ def road_eval(t, ts, windows, sines, table_t, table_c):
 def bump_window(a: float, t0: float, t1: float, omega: float, name: str = "bump") -> Road:
     """One raised-cosine window xr = a (1 - cos(omega t)) on [t0, t1), t in s, a in m, omega
     in rad/s: the form of the paper's Case 2 (section 4). For a bump of a given height,
-    length and speed use :func:`suspensionlab.road.bump`."""
+    length and speed use :func:`suspensionlab.road.bump`.
+
+    Parameters
+    ----------
+    a : float
+        Half the peak height, m (< 0 for a pothole).
+    t0, t1 : float
+        The window, s.
+    omega : float
+        Angular frequency, rad/s.
+    name : str
+        The road's name.
+    """
     return Road(name, windows=np.array([[t0, t1, a, omega]], dtype=float))
 
 
 def case(n: int) -> Road:
-    """Road Cases 1-4 of the paper's section 4 (docs/model.md section 6)."""
+    """Road Cases 1-4 of the paper's section 4 (docs/model.md section 6).
+
+    Parameters
+    ----------
+    n : int
+        The Case, 1-4.
+    """
     w8, w16 = 8 * math.pi, 16 * math.pi
     if n == 1:
         return Road("case1", np.array([[0.5, 0.75, 0.025, w8]]),
@@ -194,7 +253,19 @@ def case(n: int) -> Road:
 
 def sinusoid(amplitude: float, omega: float, t0: float = 0.0, t1: float = 1e9,
              phase: float = 0.0) -> Road:
-    """xr = amplitude sin(omega (t - t0) + phase) on [t0, t1); amplitude in m, omega rad/s."""
+    """xr = amplitude sin(omega (t - t0) + phase) on [t0, t1); amplitude in m, omega rad/s.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude, m.
+    omega : float
+        Angular frequency, rad/s, > 0.
+    t0, t1 : float
+        The sine is active on [t0, t1), s.
+    phase : float
+        Phase at t0, rad.
+    """
     if not omega > 0:
         raise ValueError(f"sinusoid: omega must be > 0 rad/s (got {omega})")
     return Road(f"sine_{omega:g}rad_s", sines=np.array([[t0, t1, amplitude, omega, phase]]),
@@ -347,6 +418,11 @@ def from_csv(path: str | os.PathLike[str]) -> Road:
     (case and a unit in brackets ignored, e.g. ``xr (m),t (s)``; other columns are ignored).
     Without a header every row is exactly ``t, xr``. Blank lines and lines starting with
     ``#`` are skipped. The file is UTF-8 (a byte-order mark is accepted).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
 
     Raises
     ------
