@@ -32,7 +32,16 @@ N_KF = K_KU + 1
 
 
 def pack_hardware(hw: Hardware, sigmas: tuple[float, float, float, float]) -> np.ndarray:
-    """The vector the compiled loop reads (module docstring)."""
+    """The vector the compiled loop reads (module docstring).
+
+    Parameters
+    ----------
+    hw : Hardware
+        The hardware options.
+    sigmas : tuple of 4 float
+        Per-sample s.d. of the readings ST (m), as, au (m/s^2), PL (Pa)
+        (:meth:`SensorNoise.sigmas`).
+    """
     v = np.zeros(N_HW)
     if hw.noise is not None and hw.estimator == "kalman":
         v[H_SIGMA:H_SIGMA + 4] = sigmas
@@ -50,7 +59,17 @@ def pack_hardware(hw: Hardware, sigmas: tuple[float, float, float, float]) -> np
 @jit
 def quantise(v, q, half_range):
     """A mid-tread converter of step q over +-half_range (q = 0: the value itself): 2^bits
-    codes from -half_range to half_range - q, as a two's-complement converter has."""
+    codes from -half_range to half_range - q, as a two's-complement converter has.
+
+    Parameters
+    ----------
+    v : float
+        The value, in the converter's unit.
+    q : float
+        The step (one code), same unit; <= 0: no converter.
+    half_range : float
+        The converter's half range, same unit.
+    """
     if q <= 0.0:
         return v
     v = min(max(v, -half_range), half_range - q)
@@ -60,7 +79,19 @@ def quantise(v, q, half_range):
 @jit
 def read_sensors(x, dx, hw, m):
     """The readings m = (ST, as, au, PL) of the true plant state x and its rates dx, with
-    noise (drawn from Numba's generator, seeded by the loop) and the ADC."""
+    noise (drawn from Numba's generator, seeded by the loop) and the ADC.
+
+    Parameters
+    ----------
+    x : ndarray
+        The true plant state xs, vs, xu, vu, PL, Av (SI units).
+    dx : ndarray
+        Its rates (dvs/dt and dvu/dt are the accelerations the accelerometers read).
+    hw : ndarray
+        The packed hardware vector (:func:`pack_hardware`).
+    m : ndarray
+        Written: the readings ST (m), as, au (m/s^2), PL (Pa).
+    """
     m[0] = x[0] - x[2]
     m[1] = dx[1]
     m[2] = dx[3]
@@ -74,7 +105,19 @@ def read_sensors(x, dx, hw, m):
 
 @jit
 def kalman_correct(z, m, f, kf):
-    """z <- z + K (m - C z - D f): the correction with this sample's readings (ST, as, au)."""
+    """z <- z + K (m - C z - D f): the correction with this sample's readings (ST, as, au).
+
+    Parameters
+    ----------
+    z : ndarray
+        The estimate (xs, vs, xu, vu, xr, vr), SI units; updated in place.
+    m : ndarray
+        The readings ST (m), as, au (m/s^2) (a PL reading after them is not used).
+    f : float
+        The actuator force Ap PL, N.
+    kf : ndarray
+        The packed filter (:meth:`KalmanDesign.packed`).
+    """
     r = np.empty(N_MEAS_KF)
     for i in range(N_MEAS_KF):
         s = m[i] - kf[K_D + i] * f
@@ -90,7 +133,17 @@ def kalman_correct(z, m, f, kf):
 
 @jit
 def kalman_predict(z, f, kf):
-    """z <- Ad z + Bd f: the prediction to the next sample with the force f (N) held."""
+    """z <- Ad z + Bd f: the prediction to the next sample with the force f (N) held.
+
+    Parameters
+    ----------
+    z : ndarray
+        The estimate (xs, vs, xu, vu, xr, vr), SI units; updated in place.
+    f : float
+        The actuator force Ap PL held over the sample, N.
+    kf : ndarray
+        The packed filter (:meth:`KalmanDesign.packed`).
+    """
     zn = np.empty(N_EST)
     for i in range(N_EST):
         s = kf[K_BD + i] * f
@@ -104,7 +157,29 @@ def kalman_predict(z, f, kf):
 def estimate(x, xr, vr, m, z, av_hat, hw, kf, p, y):
     """y = (xs, vs, xu, vu, PL, Av, xr, vr) as the controller gets them: the truth for the
     ideal estimator; else the Kalman state corrected with the readings m, the measured PL
-    and the valve model's Av. Returns the actuator force Ap PL (N) that drives the filter."""
+    and the valve model's Av. Returns the actuator force Ap PL (N) that drives the filter.
+
+    Parameters
+    ----------
+    x : ndarray
+        The true plant state xs, vs, xu, vu, PL, Av (SI units).
+    xr, vr : float
+        The true road height (m) and velocity (m/s).
+    m : ndarray
+        This sample's readings ST (m), as, au (m/s^2), PL (Pa) (:func:`read_sensors`).
+    z : ndarray
+        The estimate (xs, vs, xu, vu, xr, vr), SI units; updated in place.
+    av_hat : float
+        The valve opening the valve model predicts, m^2 (:func:`valve_model`).
+    hw : ndarray
+        The packed hardware vector (:func:`pack_hardware`).
+    kf : ndarray
+        The packed filter (:meth:`KalmanDesign.packed`).
+    p : ndarray
+        The compiled parameter vector of the plant.
+    y : ndarray
+        Written: the 8 values the controller reads.
+    """
     if hw[H_KALMAN] < 0.5:
         for i in range(6):
             y[i] = x[i]
@@ -124,7 +199,17 @@ def estimate(x, xr, vr, m, z, av_hat, hw, kf, p, y):
 
 @jit
 def valve_model(av_hat, u, kf):
-    """The valve state the ECU predicts for the next sample (eq. 10, exact for u held)."""
+    """The valve state the ECU predicts for the next sample (eq. 10, exact for u held).
+
+    Parameters
+    ----------
+    av_hat : float
+        The valve opening predicted for this sample, m^2.
+    u : float
+        The valve current applied over the sample, mA.
+    kf : ndarray
+        The packed filter (:meth:`KalmanDesign.packed`).
+    """
     a = kf[K_VALVE]
     return a * av_hat + (1.0 - a) * kf[K_KU] * u
 
@@ -133,7 +218,17 @@ def valve_model(av_hat, u, kf):
 def sos_step(sos, zi, v):
     """One sample of v through second-order sections sos (scipy's (n, 6) layout), direct form
     II transposed with state zi (n, 2), updated in place: the ISO 2631 weightings streamed
-    sample by sample (the gym rewards); no sections: v itself."""
+    sample by sample (the gym rewards); no sections: v itself.
+
+    Parameters
+    ----------
+    sos : ndarray, shape (n, 6)
+        Second-order sections b0, b1, b2, a0, a1, a2 (scipy's layout, a0 = 1).
+    zi : ndarray, shape (n, 2)
+        The filter's state, updated in place.
+    v : float
+        The input sample.
+    """
     for j in range(sos.shape[0]):
         b0, b1, b2, a1, a2 = sos[j, 0], sos[j, 1], sos[j, 2], sos[j, 4], sos[j, 5]
         y = b0 * v + zi[j, 0]

@@ -57,7 +57,25 @@ _FLOOR = (1e-6, 1e-3, 1e-2)  # smallest measurement s.d. of ST (m), as, au (m/s^
 @dataclass(frozen=True)
 class KalmanDesign:
     """The steady-state filter at one sample period: z+ = z- + K (m - C z- - D F) and
-    z-_{next} = Ad z+ + Bd F, for z = (xs, vs, xu, vu, xr, vr), m = (ST, as, au)."""
+    z-_{next} = Ad z+ + Bd F, for z = (xs, vs, xu, vu, xr, vr), m = (ST, as, au).
+
+    Parameters
+    ----------
+    Ad : ndarray, shape (6, 6)
+        The discrete state matrix over one sample period.
+    Bd : ndarray, shape (6,)
+        The discrete input vector of the force F (N).
+    C : ndarray, shape (3, 6)
+        The readings ST (m), as, au (m/s^2) from z.
+    D : ndarray, shape (3,)
+        Their direct feed of F.
+    K : ndarray, shape (6, 3)
+        The steady-state Kalman gain.
+    valve_decay : float
+        exp(-T / tau_v): the valve state's decay over one period T (eq. 10).
+    ku_nominal : float
+        The valve gain the ECU assumes, m^2/mA (:func:`ku_nominal`).
+    """
 
     Ad: np.ndarray
     Bd: np.ndarray
@@ -80,12 +98,24 @@ class KalmanDesign:
 
 def ku_nominal(prm: Params) -> float:
     """The valve gain the ECU assumes (m^2/mA): the middle of [Ku_min, Ku_max], as the
-    skyhook family's force loop (:mod:`suspensionlab.controllers.skyhook`)."""
+    skyhook family's force loop (:mod:`suspensionlab.controllers.skyhook`).
+
+    Parameters
+    ----------
+    prm : Params
+        The design parameters (those the ECU assumes).
+    """
     return 0.5 * (prm.Ku_min + prm.Ku_max)
 
 
 def continuous_model(prm: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C, D) of the estimator's linear quarter car (module docstring), input F (N)."""
+    """(A, B, C, D) of the estimator's linear quarter car (module docstring), input F (N).
+
+    Parameters
+    ----------
+    prm : Params
+        The design parameters (those the ECU assumes).
+    """
     ms, mu, ks, cs, kt, ct = prm.ms, prm.mu, prm.Ks, prm.Cs, prm.Kt, prm.Ct
     a_r = 2 * math.pi * LEAK_HZ
     b_r = 2 * math.pi * ROAD_BANDWIDTH_HZ
@@ -103,7 +133,13 @@ def continuous_model(prm: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 
 def measurement_sigmas(hw: Hardware) -> np.ndarray:
-    """Per-sample s.d. of (ST, as, au) the filter assumes: sensor noise and ADC steps."""
+    """Per-sample s.d. of (ST, as, au) the filter assumes: sensor noise and ADC steps.
+
+    Parameters
+    ----------
+    hw : Hardware
+        The loop's hardware options (noise, ADC bits, sample rate).
+    """
     s = np.zeros(N_MEAS_KF)
     if hw.noise is not None:
         s[:] = hw.noise.sigmas(hw.rate_hz)[:3]
@@ -118,7 +154,15 @@ _DESIGNS: dict[tuple[str, str], KalmanDesign] = {}
 
 def design(prm: Params, hw: Hardware) -> KalmanDesign:
     """The steady-state Kalman filter for the design parameters ``prm`` at ``hw``'s period
-    (cached: a Monte Carlo sweep designs it once per design, not once per run)."""
+    (cached: a Monte Carlo sweep designs it once per design, not once per run).
+
+    Parameters
+    ----------
+    prm : Params
+        The design parameters (those the ECU assumes).
+    hw : Hardware
+        The loop's hardware options (its sample rate sets the period).
+    """
     key = (prm.model_dump_json(), hw.model_dump_json())
     if key not in _DESIGNS:
         if len(_DESIGNS) > 256:
@@ -157,7 +201,15 @@ def _design(prm: Params, hw: Hardware) -> KalmanDesign:
 
 def no_filter(prm: Params, hw: Hardware) -> KalmanDesign:
     """The arrays for the ideal estimator: zero gains (the loop reads the true state), the
-    valve decay at ``hw``'s period."""
+    valve decay at ``hw``'s period.
+
+    Parameters
+    ----------
+    prm : Params
+        The design parameters (those the ECU assumes).
+    hw : Hardware
+        The loop's hardware options (its sample rate sets the period).
+    """
     z = np.zeros
     return KalmanDesign(z((N_EST, N_EST)), z(N_EST), z((N_MEAS_KF, N_EST)), z(N_MEAS_KF),
                         z((N_EST, N_MEAS_KF)), math.exp(-1.0 / (hw.rate_hz * prm.tau_v)),

@@ -69,7 +69,13 @@ class SensorNoise(BaseModel):
                                    ge=0, le=1e7)]
 
     def sigmas(self, rate_hz: float) -> tuple[float, float, float, float]:
-        """Per-sample s.d. of (ST m, as m/s^2, au m/s^2, PL Pa) at ``rate_hz``."""
+        """Per-sample s.d. of (ST m, as m/s^2, au m/s^2, PL Pa) at ``rate_hz``.
+
+        Parameters
+        ----------
+        rate_hz : float
+            The sample rate, Hz (the noise bandwidth is half of it).
+        """
         bw = math.sqrt(0.5 * rate_hz)
         return (float(self.travel_m), 1e-6 * G0 * self.accel_body_ug_rthz * bw,
                 1e-6 * G0 * self.accel_wheel_ug_rthz * bw, float(self.pressure_Pa))
@@ -146,7 +152,17 @@ class Hardware(BaseModel):
     def ecu(cls, rate_hz: float = 1000.0, params=None, **changes) -> Hardware:
         """A realistic ECU: ``rate_hz``, one sample of delay, the rated valve current for
         ``params`` (default parameters: 3.73 mA), realistic sensor noise, 12-bit ADC and
-        DAC, the Kalman estimator; ``changes`` override any field."""
+        DAC, the Kalman estimator; ``changes`` override any field.
+
+        Parameters
+        ----------
+        rate_hz : float
+            The ECU's sample rate, Hz.
+        params : Params, optional
+            The parameters whose valve rating sets ``u_max_mA`` (default: the defaults).
+        **changes
+            Any field of :class:`Hardware`, overriding the ECU's value.
+        """
 
         base = dict(rate_hz=rate_hz, delay_samples=1,
                     u_max_mA=rated_current_mA(params if params is not None else Params()),
@@ -157,7 +173,15 @@ class Hardware(BaseModel):
     @classmethod
     def profile(cls, name: str, params=None) -> Hardware:
         """A named profile: "ideal" (the defaults) or "ecu-500Hz", "ecu-1kHz", "ecu-2kHz"
-        (:meth:`ecu` at that rate)."""
+        (:meth:`ecu` at that rate).
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`PROFILES` (case-insensitive).
+        params : Params, optional
+            As in :meth:`ecu`.
+        """
         if not isinstance(name, str):
             raise TypeError(f"hardware profile must be a name (got {type(name).__name__})")
         key = {k.lower(): k for k in (*_PROFILE_RATES, "ideal")}.get(name.strip().lower())
