@@ -190,6 +190,16 @@ class FullCarEnv(gym.Env):
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
 
+        """Start an episode: a new road (seeded), the car at rest; returns (observation, info).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the environment's generator (sensor noise, and the road's seed unless the road
+            spec fixes one), as ``gymnasium.Env.reset``.
+        options : dict, optional
+            Unused (gymnasium's signature).
+        """
         super().reset(seed=seed)
         sp = self._road_spec
         self.road_seed = (sp.kwargs.get("seed", 0) if sp.seed_given else
@@ -212,6 +222,14 @@ class FullCarEnv(gym.Env):
         return obs, info
 
     def step(self, action):
+        """One sample: the command through the DAC and the delay, the car integrated over
+        the sample; returns (observation, reward, terminated, truncated, info).
+
+        Parameters
+        ----------
+        action : array_like of 4 float
+            The valve current commands fl, fr, rl, rr, mA (clipped to +-u_max, then the DAC).
+        """
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (4,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be four finite valve currents in mA (fl, fr, rl, "
@@ -342,7 +360,19 @@ class FullCarPolicy:
 def score_full(env: FullCarEnv, policy, seed: int = 0, label: str = "policy") -> dict[str, Any]:
     """One episode as a row of the full-car league (the columns of ``compare --vehicle
     full``: controller, road, seed, budget, t_end_s, status, the vehicle scores) plus the
-    reward."""
+    reward.
+
+    Parameters
+    ----------
+    env : FullCarEnv
+        The environment.
+    policy : callable
+        ``action = policy(observation)``; its ``reset()`` is called first if it has one.
+    seed : int
+        The seed of ``env.reset`` (it draws the road's seed unless the spec fixes one).
+    label : str
+        The ``controller`` column of the row.
+    """
 
     res, total = episode(env, policy, seed)
     row = {"controller": label, "road": env.spec_text, "seed": env.road_seed,

@@ -90,7 +90,17 @@ class ControllerPolicy:
 
 
 def episode(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0):
-    """Run one episode of ``policy`` from ``env.reset(seed=seed)``: (Result, total reward)."""
+    """Run one episode of ``policy`` from ``env.reset(seed=seed)``: (Result, total reward).
+
+    Parameters
+    ----------
+    env : QuarterCarEnv
+        The environment (its ``record`` is switched on, so that the episode is kept).
+    policy : callable
+        ``action = policy(observation)``; its ``reset()`` is called first if it has one.
+    seed : int
+        The seed of ``env.reset`` (it draws the road's seed unless the spec fixes one).
+    """
     env.record = True
     obs, _ = env.reset(seed=seed)
     if hasattr(policy, "reset"):
@@ -107,7 +117,19 @@ def episode(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int =
 def score(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0,
           label: str = "policy") -> dict[str, Any]:
     """One episode as a row of the arena's league (:func:`suspensionlab.arena.run_job`'s
-    columns: controller, road, seed, budget, t_end_s, status, the scores) plus the reward."""
+    columns: controller, road, seed, budget, t_end_s, status, the scores) plus the reward.
+
+    Parameters
+    ----------
+    env : QuarterCarEnv
+        The environment.
+    policy : callable
+        ``action = policy(observation)``; its ``reset()`` is called first if it has one.
+    seed : int
+        The seed of ``env.reset`` (it draws the road's seed unless the spec fixes one).
+    label : str
+        The ``controller`` column of the row.
+    """
 
     res, total = episode(env, policy, seed)
     row = {"controller": label, "road": env.spec_text, "seed": env.road_seed,

@@ -86,7 +86,23 @@ def _observe_kernel(t, x, p, road, sos, zi, noise, q, ranges, u_app, W, m, row):
 
 @dataclass(frozen=True)
 class Reward:
-    """Weights and references of the per-step reward (module docstring)."""
+    """Weights and references of the per-step reward (module docstring).
+
+    Parameters
+    ----------
+    comfort_weight : float
+        Weight of the comfort term.
+    comfort_ref : float
+        Reference of the Wk-weighted body acceleration (ISO 2631-1), m/s^2.
+    holding_weight : float
+        Weight of the road-holding term.
+    holding_ref : float
+        Reference of the dynamic tire load (F_contact - W) / W (dimensionless).
+    travel_penalty : float
+        Penalty per step with the travel beyond ST_C or ST_E.
+    liftoff_penalty : float
+        Penalty per step with the wheel off the road.
+    """
 
     comfort_weight: float = 1.0
     comfort_ref: float = 1.0  # m/s^2, Wk-weighted
@@ -162,6 +178,16 @@ class QuarterCarEnv(gym.Env):
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: a new road (seeded), the car at rest; returns (observation, info).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the environment's generator (sensor noise, and the road's seed unless the road
+            spec fixes one), as ``gymnasium.Env.reset``.
+        options : dict, optional
+            Unused (gymnasium's signature).
+        """
         super().reset(seed=seed)
         sp = self._road_spec
         road_seed = (sp.kwargs.get("seed", 0) if sp.seed_given else
@@ -183,6 +209,14 @@ class QuarterCarEnv(gym.Env):
         return obs, {k: v for k, v in info.items() if k != "row"}
 
     def step(self, action):
+        """One sample: the command through the DAC and the delay, the plant integrated over
+        the sample; returns (observation, reward, terminated, truncated, info).
+
+        Parameters
+        ----------
+        action : array_like of 1 float
+            The valve current command, mA (clipped to +-u_max, then the DAC).
+        """
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (1,) or not np.isfinite(a[0]):
             raise ValueError(f"action must be one finite valve current in mA (got {action!r})")

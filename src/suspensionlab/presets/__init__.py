@@ -76,6 +76,11 @@ def _unknown(name: object) -> PresetError:
 def path(name: str) -> Path:
     """The parameter file of preset ``name``.
 
+    Parameters
+    ----------
+    name : str
+        A preset name (:func:`names`).
+
     Raises
     ------
     PresetError
@@ -119,6 +124,11 @@ def load(name: str) -> Params:
 
 def provenance(name: str) -> dict[str, Any]:
     """Where preset ``name`` comes from: the JSON object of ``NAME.json``.
+
+    Parameters
+    ----------
+    name : str
+        A preset name (:func:`names`).
 
     Returns
     -------
@@ -167,6 +177,11 @@ def provenance(name: str) -> dict[str, Any]:
 def hardware(name: str) -> Any:
     """The loop a preset was made for: the optional ``hardware`` key of its provenance, a
     dict of :class:`suspensionlab.hardware.Hardware` fields (``Hardware.model_dump()``).
+
+    Parameters
+    ----------
+    name : str
+        A preset name (:func:`names`).
 
     Returns
     -------
@@ -223,6 +238,11 @@ def source(value: str | os.PathLike[str]) -> tuple[Literal["file", "preset"], st
     4. any other bare word is a file (``load_params`` then says if it is missing, and the
        message lists the presets).
 
+    Parameters
+    ----------
+    value : str or os.PathLike
+        A ``--params`` value: a file path or a preset name.
+
     Raises
     ------
     PresetError
@@ -245,6 +265,11 @@ def source(value: str | os.PathLike[str]) -> tuple[Literal["file", "preset"], st
 def resolve(value: str | os.PathLike[str]) -> Params:
     """The parameters a ``--params`` value names, by the rule of :func:`source`.
 
+    Parameters
+    ----------
+    value : str or os.PathLike
+        A ``--params`` value: a file path or a preset name.
+
     Raises
     ------
     ParameterError
@@ -263,7 +288,13 @@ def resolve(value: str | os.PathLike[str]) -> Params:
 
 
 def describe_source(value: str | os.PathLike[str]) -> str:
-    """``"preset NAME"`` or ``"FILE"``, for a message about where parameters came from."""
+    """``"preset NAME"`` or ``"FILE"``, for a message about where parameters came from.
+
+    Parameters
+    ----------
+    value : str or os.PathLike
+        A ``--params`` value: a file path or a preset name.
+    """
     kind, text = source(value)
     return f"preset {text}" if kind == "preset" else text
 
