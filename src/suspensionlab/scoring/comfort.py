@@ -63,7 +63,25 @@ _SQRT_HALF = 1.0 / math.sqrt(2.0)
 
 
 class WeightingParameters(NamedTuple):
-    """The ISO 8041-1 Table 3 parameters of one weighting (Hz, dimensionless)."""
+    """The ISO 8041-1 Table 3 parameters of one weighting (Hz, dimensionless).
+
+    Parameters
+    ----------
+    f1 : float
+        Corner of the band-limiting high-pass, Hz.
+    f2 : float
+        Corner of the band-limiting low-pass, Hz.
+    f3, f4 : float
+        The acceleration-velocity transition, Hz (infinite: the factor is dropped).
+    q4 : float
+        Its quality factor.
+    f5, f6 : float
+        The upward step, Hz (infinite: the factor is dropped).
+    q5, q6 : float
+        Its quality factors.
+    k : float
+        The gain (dimensionless).
+    """
 
     f1: float
     f2: float
@@ -342,6 +360,13 @@ def wk(a: Any, fs: float) -> np.ndarray:
 
     Shorthand for ``weight(a, fs, "Wk")``: ``a`` in m/s^2 (1-D), ``fs`` >= 800 Hz; returns
     aw in m/s^2, same length.
+
+    Parameters
+    ----------
+    a : array_like
+        The acceleration, m/s^2, 1-D.
+    fs : float
+        Its sample rate, Hz (>= 800 Hz, :func:`min_sample_rate`).
     """
     return weight(a, fs, "Wk")
 

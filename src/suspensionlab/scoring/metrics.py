@@ -48,7 +48,15 @@ LIMIT_CYCLE_DECAY_RATIO = 0.5
 
 
 def intervals(t: np.ndarray, g: np.ndarray) -> list[list[float]]:
-    """Maximal intervals where g > 0, ends linearly interpolated between grid points."""
+    """Maximal intervals where g > 0, ends linearly interpolated between grid points.
+
+    Parameters
+    ----------
+    t : ndarray
+        The output grid, s.
+    g : ndarray
+        A signal on ``t``; the intervals are where it is > 0.
+    """
     inside = g > 0
     if not inside.any():
         return []
@@ -76,7 +84,19 @@ def _cross(ta: float, tb: float, ga: float, gb: float) -> float:
 
 def compensation_windows(t: np.ndarray, xs: np.ndarray, xr: np.ndarray,
                          windows: list[tuple[float, float]]) -> list[float]:
-    """Compensation (%) per road window, each window running until the next one starts."""
+    """Compensation (%) per road window, each window running until the next one starts.
+
+    Parameters
+    ----------
+    t : ndarray
+        The output grid, s.
+    xs : ndarray
+        The body travel, m.
+    xr : ndarray
+        The road height, m.
+    windows : list of (float, float)
+        The road's windows (t0, t1), s.
+    """
     out = []
     for i, (a, _b) in enumerate(windows):
         hi = windows[i + 1][0] if i + 1 < len(windows) else t[-1] + 1.0
@@ -88,14 +108,34 @@ def compensation_windows(t: np.ndarray, xs: np.ndarray, xr: np.ndarray,
 
 
 def road_end(windows: list[tuple[float, float]]) -> float:
-    """When the road input ends (last window's end; 0 for a road without windows)."""
+    """When the road input ends (last window's end; 0 for a road without windows).
+
+    Parameters
+    ----------
+    windows : list of (float, float)
+        The road's windows (t0, t1), s.
+    """
     return max((w[1] for w in windows), default=0.0)
 
 
 def compute(t: np.ndarray, s: dict[str, np.ndarray], W: float, st_c: float, st_e: float,
             windows: list[tuple[float, float]]) -> dict[str, Any]:
     """The metric dict of one run from its signals s (xs, xr, ST, Rh, F_Dt, F_contact, PL,
-    u, as)."""
+    u, as).
+
+    Parameters
+    ----------
+    t : ndarray
+        The output grid, s.
+    s : dict of str to ndarray
+        The run's signals on ``t`` (SI units; u in mA).
+    W : float
+        The static tire load (ms + mu) g, N.
+    st_c, st_e : float
+        The suspension travel limits in compression (< 0) and extension (> 0), m.
+    windows : list of (float, float)
+        The road's windows (t0, t1), s.
+    """
     xs, xr, st = s["xs"], s["xr"], s["ST"]
     max_xs = float(np.max(np.abs(xs)))
     max_xr = float(np.max(np.abs(xr)))
@@ -220,5 +260,11 @@ def detect_limit_cycle(t: np.ndarray, u: np.ndarray, t_from: float,
 
 
 def road_input_end(breakpoints: np.ndarray) -> float:
-    """When a road's input is over: its last breakpoint (0 for a flat road)."""
+    """When a road's input is over: its last breakpoint (0 for a flat road).
+
+    Parameters
+    ----------
+    breakpoints : ndarray
+        The road's breakpoints, s, sorted (:meth:`Road.breakpoints`).
+    """
     return float(breakpoints[-1]) if len(breakpoints) else 0.0

@@ -52,7 +52,17 @@ SCORE_LABELS = {"aw_rms": "Wk r.m.s. (m/s^2)", "vdv": "VDV (m/s^1.75)", "mtvv": 
 
 
 def valve_flow(av: np.ndarray, pl: np.ndarray, prm) -> np.ndarray:
-    """Q (m^3/s) of eq. 9 as the plant computes it (:func:`suspensionlab.plant.valve_flow`)."""
+    """Q (m^3/s) of eq. 9 as the plant computes it (:func:`suspensionlab.plant.valve_flow`).
+
+    Parameters
+    ----------
+    av : ndarray
+        The valve opening Av, m^2.
+    pl : ndarray
+        The load pressure PL, Pa.
+    prm : Params
+        The parameters (Ps, Cd, rho, dp_eps).
+    """
     s = np.sign(av)
     dp = prm.Ps - pl * s
     return prm.Cd * av * dp / np.sqrt(np.sqrt(dp * dp + prm.dp_eps ** 2) * prm.rho)
@@ -63,7 +73,13 @@ def _rms(x: np.ndarray) -> float:
 
 
 def scores(res) -> dict[str, Any]:
-    """The scores of one run (module docstring), a dict with :data:`SCORE_KEYS`."""
+    """The scores of one run (module docstring), a dict with :data:`SCORE_KEYS`.
+
+    Parameters
+    ----------
+    res : Result
+        The run (quarter car; a sampled run too).
+    """
     t = res.t
     if t.size < 2:
         raise ValueError("scores need a record of at least two samples")
