@@ -94,6 +94,13 @@ def seat_acceleration(res, x: float = SEAT_X, y: float = SEAT_Y) -> np.ndarray:
     >>> r = {"heave_acc": np.ones(2), "pitch_acc": np.ones(2), "roll_acc": np.zeros(2)}
     >>> seat_acceleration(r, 0.5, 0.0).tolist()
     [0.5, 0.5]
+
+    Parameters
+    ----------
+    res : FullCarResult or dict
+        The run (or a dict of its signals: ``heave_acc``, ``pitch_acc``, ``roll_acc``, ...).
+    x, y : float
+        The seat's position from the centre of gravity, m (x forward, y left).
     """
     xs, ys = _point("seat x", x), _point("seat y", y)
     return res["heave_acc"] - xs * res["pitch_acc"] + ys * res["roll_acc"]
@@ -106,6 +113,12 @@ def vibration_total_value(aw: dict[str, float]) -> float:
 
     >>> round(vibration_total_value({"z": 0.3, "rx": 0.5, "ry": 0.5}), 4)
     0.4788
+
+    Parameters
+    ----------
+    aw : dict of str to float
+        Weighted r.m.s. value per axis of :data:`K_FACTORS`: m/s^2 for "x", "y", "z", rad/s^2
+        for "rx", "ry", "rz".
     """
     total = 0.0
     for axis, a in aw.items():
@@ -117,6 +130,13 @@ def vibration_total_value(aw: dict[str, float]) -> float:
 
 def vehicle_comfort(res, x: float = SEAT_X, y: float = SEAT_Y) -> dict[str, float]:
     """ISO 2631-1 at the seat point (x, y) of one full-car run (module docstring).
+
+    Parameters
+    ----------
+    res : FullCarResult or dict
+        The run (or a dict of its signals: ``heave_acc``, ``pitch_acc``, ``roll_acc``, ...).
+    x, y : float
+        The seat's position from the centre of gravity, m (x forward, y left).
 
     Returns
     -------
@@ -170,7 +190,15 @@ def _corner_scores(res, wheel: str) -> dict[str, float]:
 
 def vehicle_scores(res, x: float = SEAT_X, y: float = SEAT_Y) -> dict[str, Any]:
     """The scores of one full-car run (a :class:`~.result.FullCarResult`), a dict with
-    :data:`FULL_SCORE_KEYS` (module docstring); the seat at (x, y) m from the CG."""
+    :data:`FULL_SCORE_KEYS` (module docstring); the seat at (x, y) m from the CG.
+
+    Parameters
+    ----------
+    res : FullCarResult
+        The run.
+    x, y : float
+        The seat's position from the centre of gravity, m (x forward, y left).
+    """
     out: dict[str, Any] = {}
     cm = vehicle_comfort(res, x, y)
     per = {w: _corner_scores(res, w) for w in CORNERS}

@@ -86,7 +86,17 @@ N_WK = 1
 
 @jit
 def body_point(x, p, i):
-    """Displacement and velocity (m, m/s) of the body point above corner i (eq. V1)."""
+    """Displacement and velocity (m, m/s) of the body point above corner i (eq. V1).
+
+    Parameters
+    ----------
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    """
     xi = p[FC_X + i]
     yi = p[FC_Y + i]
     return (x[Z] - xi * x[TH] + yi * x[PH], x[VZ] - xi * x[WTH] + yi * x[WPH])
@@ -94,7 +104,21 @@ def body_point(x, p, i):
 
 @jit
 def body_rates(x, p, fz, mth, mph, dx):
-    """Body rows of dx from the summed corner forces (eqs. V2-V4)."""
+    """Body rows of dx from the summed corner forces (eqs. V2-V4).
+
+    Parameters
+    ----------
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    fz : float
+        The summed corner forces on the body, N.
+    mth, mph : float
+        Their pitch and roll moments, N m.
+    dx : ndarray
+        Written: the body rows of dx/dt.
+    """
     dx[Z] = x[VZ]
     dx[VZ] = fz / p[FC_M]
     dx[TH] = x[WTH]
@@ -105,7 +129,19 @@ def body_rates(x, p, fz, mth, mph, dx):
 
 @jit
 def corner_accelerations(dx, p, out, stride):
-    """Body accelerations (out[0:3]) and each corner's body-point acceleration ``as``."""
+    """Body accelerations (out[0:3]) and each corner's body-point acceleration ``as``.
+
+    Parameters
+    ----------
+    dx : ndarray
+        The full car's dx/dt.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    out : ndarray
+        Written: heave, pitch and roll accelerations, then each corner's ``as`` (m/s^2).
+    stride : int
+        Outputs per corner.
+    """
     out[0] = dx[VZ]
     out[1] = dx[WTH]
     out[2] = dx[WPH]
@@ -161,7 +197,25 @@ def _active_core(t, ts, x, p, road, dx, wk, out, outputs):
 def corner_outputs(xs, vs, xu, xr, vr, f_dt, pc, out, o):
     """A corner's outputs out[o:o+8]: its body point xs, vs (m, m/s), the road xr, vr, F_Dt
     (eq. 4, N), the contact force W + max(F_Dt, -W) (eq. 2, N), Rh = -F_Dt / W (eq. 11) and
-    ST = xs - xu (eq. 8, m), as :func:`suspensionlab.plant.tire_outputs` for the quarter car."""
+    ST = xs - xu (eq. 8, m), as :func:`suspensionlab.plant.tire_outputs` for the quarter car.
+
+    Parameters
+    ----------
+    xs, vs : float
+        The body point above the corner, m and m/s.
+    xu : float
+        The wheel's travel, m.
+    xr, vr : float
+        The road under the wheel, m and m/s.
+    f_dt : float
+        The tire force of eq. 4, N (unclipped).
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    out : ndarray
+        Written: ``out[o:o + 8]``.
+    o : int
+        The corner's first output.
+    """
     out[o] = xs
     out[o + 1] = vs
     out[o + 2] = xr
@@ -223,7 +277,17 @@ def _law_signals(t, i, x, y, xc, dxc, p, pc, wk, out):
 def modal_force_reference(x, p, i):
     """Corner i's share F_ref_i (N) of the modal skyhook forces (docs/vehicle.md eq. V7):
     Q = (-c_heave dz/dt, -c_pitch dtheta/dt, -c_roll dphi/dt), F_ref = D Q with
-    D = J (J^T J)^-1, so that the corner forces realise exactly Q on the body."""
+    D = J (J^T J)^-1, so that the corner forces realise exactly Q on the body.
+
+    Parameters
+    ----------
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    """
     qz = -p[FC_CMOD] * x[VZ]
     qt = -p[FC_CMOD + 1] * x[WTH]
     qp = -p[FC_CMOD + 2] * x[WPH]
@@ -234,12 +298,60 @@ def modal_force_reference(x, p, i):
 @jit
 def modal_sky_u(t, i, x, y, xc, p, pc, dxc, wk):
     """Valve current (mA) of corner i: its modal skyhook force tracked through PL by the
-    quarter-car skyhook's inner loop (controllers/skyhook.py)."""
+    quarter-car skyhook's inner loop (controllers/skyhook.py).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's controller states (none here).
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    dxc : ndarray
+        Written: the rates of ``xc``.
+    wk : ndarray
+        Work space.
+    """
     return track_force(modal_force_reference(x, p, i), y[1], y[3], y[4], y[5], pc)
 
 
 @jit
 def modal_sky_signals(t, i, x, y, xc, dxc, p, pc, wk, out):
+    """The modal skyhook's signals of corner i: its force reference F_ref_i (N) and the actuator
+    force Ap PL (N).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's controller states (none here).
+    dxc : ndarray
+        Written: the rates of ``xc``.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    wk : ndarray
+        Work space.
+    out : ndarray
+        Written: the corner's controller signals.
+    """
     out[0] = modal_force_reference(x, p, i)
     out[1] = pc[AP] * y[4]
 
@@ -247,13 +359,59 @@ def modal_sky_signals(t, i, x, y, xc, dxc, p, pc, wk, out):
 @jit
 def held_u(t, i, x, y, xc, p, pc, dxc, wk):
     """Corner i's valve current (mA) held by a sampled-data controller (an agent of
-    ``suspensionlab/FullCar-v0``): pc[U_EXT], the full car's open-loop plant."""
+    ``suspensionlab/FullCar-v0``): pc[U_EXT], the full car's open-loop plant.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's controller states (none here).
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    dxc : ndarray
+        Written: the rates of ``xc``.
+    wk : ndarray
+        Work space.
+    """
     return pc[U_EXT]
 
 
 @jit
 def no_signals(t, i, x, y, xc, dxc, p, pc, wk, out):
-    """The open-loop plant has no controller signals."""
+    """The open-loop plant has no controller signals.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (module docstring), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's controller states (none here).
+    dxc : ndarray
+        Written: the rates of ``xc``.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    wk : ndarray
+        Work space.
+    out : ndarray
+        Written: the corner's controller signals.
+    """
     return
 
 
@@ -273,6 +431,27 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
 
     A registered law (``law``, ``signals``) is wrapped so that it sees its corner only; a
     full-car law (``corner_u``, ``corner_signals``) also gets the body state and header.
+
+    Parameters
+    ----------
+    name : str
+        The system's name (the cache key and the compiled functions' names).
+    corner_u, corner_signals : compiled function, optional
+        A full-car law at each corner: ``u = corner_u(t, i, x, y, xc, p, pc, dxc, wk)`` (mA) and
+        its signals ``corner_signals(t, i, x, y, xc, dxc, p, pc, wk, out)``.
+    law, signals : compiled function, optional
+        A registered quarter-car law and its signals (:class:`suspensionlab.controllers.Law`),
+        wrapped to see its corner only.
+    mask : ndarray, optional
+        Which measurements the law reads (the others are not computed).
+    nc : int
+        Controller states per corner.
+    n_sig : int
+        Controller signals per corner.
+    n_work : int
+        Work space the law needs.
+    passive : bool
+        The passive car (no actuator): the other arguments are ignored.
     """
     if name in _CACHE:
         return _CACHE[name]
@@ -295,6 +474,12 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
 
 def distribution(positions) -> np.ndarray:
     """D = J (J^T J)^-1 (4 x 3): corner forces realising the generalised body forces
-    (heave N, pitch N m, roll N m) with the least sum of squares; J's rows (1, -x_i, y_i)."""
+    (heave N, pitch N m, roll N m) with the least sum of squares; J's rows (1, -x_i, y_i).
+
+    Parameters
+    ----------
+    positions : sequence of (float, float)
+        The corners' (x_i, y_i) from the centre of gravity, m.
+    """
     J = np.array([[1.0, -x, y] for x, y in positions])
     return J @ np.linalg.inv(J.T @ J)

@@ -234,13 +234,27 @@ class FullCarParams(BaseModel):
     @classmethod
     def uniform(cls, corner: Params | Mapping[str, Any] | None = None,
                 **geometry: Any) -> FullCarParams:
-        """A car whose four corners are the same quarter car (``Params`` or overrides)."""
+        """A car whose four corners are the same quarter car (``Params`` or overrides).
+
+        Parameters
+        ----------
+        corner : Params or mapping, optional
+            The quarter car of every corner, or overrides of the default one.
+        **geometry
+            Other fields of :class:`FullCarParams` (a, b, track_f, ...).
+        """
         p = _corner(corner)
         return cls(fl=p, fr=p, rl=p, rr=p, **geometry)
 
     def replace(self, **changes: Any) -> FullCarParams:
         """A validated copy with some fields changed (a corner: a Params or a dict of
-        overrides applied to that corner)."""
+        overrides applied to that corner).
+
+        Parameters
+        ----------
+        **changes
+            Field = new value; a corner (fl, fr, rl, rr) takes a Params or a dict of overrides.
+        """
         data = {k: getattr(self, k) for k in type(self).model_fields}
         for k, v in changes.items():
             if k in CORNERS and isinstance(v, Mapping):
@@ -289,7 +303,13 @@ def _format(err: ValidationError) -> str:
 
 def resolve_fullcar_params(params: Any) -> FullCarParams:
     """FullCarParams from None (defaults), a FullCarParams, a quarter-car Params (the same
-    corner four times, default geometry) or a dict of FullCarParams fields."""
+    corner four times, default geometry) or a dict of FullCarParams fields.
+
+    Parameters
+    ----------
+    params : FullCarParams, Params, dict or None
+        What the caller gave.
+    """
     if params is None:
         return FullCarParams()
     if isinstance(params, FullCarParams):

@@ -47,6 +47,10 @@ class FullCarResult(SignalAccess):
         and the controllers' states and signals (``<name>_<corner>``).
     stats : SolverStats
         What the integrator did.
+    extra_columns : tuple of str
+        The controllers' signal columns beyond the body and corner columns.
+    diagnostics : dict
+        Checks made by the producer of the result.
     """
 
     system: str
@@ -68,7 +72,13 @@ class FullCarResult(SignalAccess):
         return ("t",) + BODY_COLUMNS + corner + self.extra_columns
 
     def corner(self, wheel: str) -> dict[str, np.ndarray]:
-        """One corner's signals under the quarter car's names (``xs``, ``ST``, ...)."""
+        """One corner's signals under the quarter car's names (``xs``, ``ST``, ...).
+
+        Parameters
+        ----------
+        wheel : {"fl", "fr", "rl", "rr"}
+            The corner.
+        """
         if wheel not in CORNERS:
             raise KeyError(f"wheel must be one of {', '.join(CORNERS)} (got {wheel!r})")
         s = {"t": self.t}
@@ -77,7 +87,13 @@ class FullCarResult(SignalAccess):
         return s
 
     def corner_metrics(self, wheel: str) -> dict[str, Any]:
-        """The quarter car's metric dict (:mod:`suspensionlab.metrics`) of one corner."""
+        """The quarter car's metric dict (:mod:`suspensionlab.metrics`) of one corner.
+
+        Parameters
+        ----------
+        wheel : {"fl", "fr", "rl", "rr"}
+            The corner.
+        """
         prm = self.params.corners[CORNERS.index(wheel)]
         return _metrics.compute(self.t, self.corner(wheel), prm.W, prm.ST_C, prm.ST_E,
                                 self.road.amplitude_windows(wheel))
@@ -108,7 +124,13 @@ class FullCarResult(SignalAccess):
         return pd.DataFrame({c: self.signals[c] for c in self.columns})
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV, atomically."""
+        """Write the time series as CSV, atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write.
+        """
         return atomic_write(path, lambda f: self.to_dataframe().to_csv(f, index=False))
 
     def metrics_json(self) -> str:

@@ -40,7 +40,17 @@ COHERENCE = ("full", "independent", "isotropic")
 
 @dataclass(frozen=True)
 class Road4:
-    """Four roads, one under each wheel (fl, fr, rl, rr)."""
+    """Four roads, one under each wheel (fl, fr, rl, rr).
+
+    Parameters
+    ----------
+    name : str
+        Short name.
+    roads : tuple of 4 Road
+        The roads under fl, fr, rl, rr.
+    description : str
+        One line saying what the road is.
+    """
 
     name: str
     roads: tuple[Road, Road, Road, Road]
@@ -63,7 +73,13 @@ class Road4:
         return tuple(r.arrays for r in self.roads)
 
     def breakpoints(self, t_end: float) -> np.ndarray:
-        """Sorted times in (0, t_end) where any wheel's road changes its formula."""
+        """Sorted times in (0, t_end) where any wheel's road changes its formula.
+
+        Parameters
+        ----------
+        t_end : float
+            Final time of the run, s.
+        """
         return np.unique(np.concatenate([r.breakpoints(t_end) for r in self.roads]))
 
     def end_time(self) -> float:
@@ -71,7 +87,13 @@ class Road4:
         return min(r.end_time() for r in self.roads)
 
     def amplitude_windows(self, wheel: str) -> list[tuple[float, float]]:
-        """The compensation windows of one wheel's road."""
+        """The compensation windows of one wheel's road.
+
+        Parameters
+        ----------
+        wheel : {"fl", "fr", "rl", "rr"}
+            The wheel.
+        """
         return self[wheel].amplitude_windows()
 
     def __call__(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +123,15 @@ def delayed(road: Road, delay: float, name: str | None = None) -> Road:
     >>> r = delayed(case(1), 0.13)
     >>> float(abs(r(0.63)[0][0] - case(1)(0.5)[0][0])) < 1e-15
     True
+
+    Parameters
+    ----------
+    road : Road
+        The road.
+    delay : float
+        The shift, s, >= 0.
+    name : str, optional
+        The new road's name (default: ``<name>+<delay>s``).
     """
     d = _check_delay(delay)
     if d == 0.0:
@@ -119,13 +150,27 @@ def delayed(road: Road, delay: float, name: str | None = None) -> Road:
 
 
 def rear_delay(wheelbase: float, speed: float) -> float:
-    """Time (s) from the front to the rear axle: wheelbase (m) / speed (m/s)."""
+    """Time (s) from the front to the rear axle: wheelbase (m) / speed (m/s).
+
+    Parameters
+    ----------
+    wheelbase : float
+        a + b, m.
+    speed : float
+        Vehicle speed, m/s, 0 < speed <= 100.
+    """
     v = _iso.speed_value("speed (m/s)", speed)
     return float(wheelbase) / v
 
 
 def in_phase(road: Road) -> Road4:
-    """The same road under all four wheels at the same time (heave input only)."""
+    """The same road under all four wheels at the same time (heave input only).
+
+    Parameters
+    ----------
+    road : Road
+        The road under every wheel.
+    """
     return Road4(f"{road.name}@all", (road,) * 4, f"{road.description}, all four wheels in "
                  "phase")
 
@@ -146,6 +191,8 @@ def on_wheels(road: Road, wheels: str | Sequence[str] = "all", speed: float | No
     wheelbase : float
         a + b, m (with ``speed``).
 
+    Examples
+    --------
     >>> r4 = on_wheels(flat(), "fl")
     >>> [r.name for r in r4.roads]
     ['flat', 'flat', 'flat', 'flat']
@@ -172,7 +219,20 @@ def on_wheels(road: Road, wheels: str | Sequence[str] = "all", speed: float | No
 
 def case4(n: int, wheels: str | Sequence[str] = "all", speed: float | None = None,
           wheelbase: float = 2.6) -> Road4:
-    """Road Case n (1-4) of the paper under some wheels (see :func:`on_wheels`)."""
+    """Road Case n (1-4) of the paper under some wheels (see :func:`on_wheels`).
+
+    Parameters
+    ----------
+    n : int
+        The Case, 1-4.
+    wheels : str or sequence of str
+        A named set of :data:`WHEEL_SETS` ("all", "left", "fl", ...) or wheel names.
+    speed : float, optional
+        Vehicle speed, m/s: the rear wheels see the road wheelbase / speed later (None: at the
+        same time as the front ones).
+    wheelbase : float
+        a + b, m.
+    """
     return on_wheels(_case(n), wheels, speed, wheelbase)
 
 
@@ -186,6 +246,13 @@ def isotropic_ratio(n: np.ndarray | float, separation: float) -> np.ndarray:
 
     >>> float(isotropic_ratio(0.0, 1.5)), round(float(isotropic_ratio(0.1, 1.5)), 4)
     (1.0, 0.6264)
+
+    Parameters
+    ----------
+    n : float or ndarray
+        Spatial frequency, cycles/m.
+    separation : float
+        Distance B between the tracks, m.
     """
     from scipy.special import k1
 
@@ -279,6 +346,21 @@ def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | f
     ``iso`` specs give two tracks (:func:`iso`, ``wheels`` ignored); an event with a speed
     is put under ``wheels``, its rear wheels wheelbase / speed later; a Case, ``sine`` or
     ``flat`` (no speed) under ``wheels`` at the same time.
+
+    Parameters
+    ----------
+    text : str
+        The quarter-car road spec.
+    wheels : str or sequence of str
+        Where an event or a Case goes (:data:`WHEEL_SETS` or wheel names; ignored for ``iso``).
+    coherence : str or float
+        Of the two ISO tracks, as :func:`iso`.
+    track : float
+        Distance between the left and right wheels, m (for ``iso``).
+    wheelbase : float
+        a + b, m.
+    seed : int, optional
+        The seed of an ``iso`` spec that gives none.
     """
 
     spec = parse_road_spec(text)

@@ -69,7 +69,35 @@ _SKY_MEASURES = ("vs", "vu", "PL", "Av")
 @dataclass(frozen=True)
 class FullCarSystem:
     """A full-car closed loop (or the passive car): its compiled right-hand side, how to pack
-    a corner, start and scale it."""
+    a corner, start and scale it.
+
+    Parameters
+    ----------
+    name : str
+        The system's name ("passive", "nac", ..., "skyhook_modal").
+    description : str
+        One line.
+    state_names, output_names : tuple of str
+        The names of the states and of the derived signals.
+    compiled : Compiled
+        The compiled right-hand side and outputs (:mod:`suspensionlab.numerics.engine`).
+    corner_pack : callable
+        ``Params -> ndarray``: a corner's packed parameter vector.
+    corner_x0 : callable
+        ``Params -> ndarray``: a corner's controller states at rest.
+    corner_scale : callable
+        ``Params -> ndarray``: the typical size of each of them.
+    n_corner : int
+        Plant states per corner (2 passive, 4 active).
+    nc : int
+        Controller states per corner.
+    n_work : int
+        Work space of the compiled functions.
+    quarter : str
+        The quarter-car system whose loop the up-front step check linearises.
+    controller : Controller, optional
+        The registered controller at every corner (None: passive, modal skyhook).
+    """
 
     name: str
     description: str
@@ -90,14 +118,26 @@ class FullCarSystem:
         return self.n_corner == 4
 
     def effective(self, fc: FullCarParams) -> FullCarParams:
-        """``fc`` with every corner's values fixed by the controller (ablations)."""
+        """``fc`` with every corner's values fixed by the controller (ablations).
+
+        Parameters
+        ----------
+        fc : FullCarParams
+            The car.
+        """
         if self.controller is None or not self.controller.fixed:
             return fc
         return fc.replace(**{w: effective_params(self.controller, p)
                              for w, p in zip(CORNERS, fc.corners)})
 
     def pack(self, fc: FullCarParams) -> np.ndarray:
-        """The full car's parameter vector: header, then each corner's packed vector."""
+        """The full car's parameter vector: header, then each corner's packed vector.
+
+        Parameters
+        ----------
+        fc : FullCarParams
+            The car.
+        """
         p = np.zeros(N_FC_P)
         p[FC_M], p[FC_IYY], p[FC_IXX] = fc.body_mass, fc.I_yy, fc.I_xx
         for i, (x, y) in enumerate(fc.positions):
@@ -110,7 +150,13 @@ class FullCarSystem:
         return p
 
     def initial_state(self, fc: FullCarParams) -> np.ndarray:
-        """Rest at static equilibrium; the controllers' own initial states."""
+        """Rest at static equilibrium; the controllers' own initial states.
+
+        Parameters
+        ----------
+        fc : FullCarParams
+            The car.
+        """
         n = 6 + 4 * self.n_corner
         ctrl = [self.corner_x0(p) for p in fc.corners]
         return np.concatenate([np.zeros(n), *ctrl])
@@ -118,7 +164,17 @@ class FullCarSystem:
     def tolerances(self, fc: FullCarParams, rtol: float,
                    atol_scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(atol, xlim) per state, as the quarter car's (1e6 x scale; 1e9 for controller
-        states)."""
+        states).
+
+        Parameters
+        ----------
+        fc : FullCarParams
+            The car.
+        rtol : float
+            Relative tolerance.
+        atol_scale : float, optional
+            Absolute tolerance relative to each state's scale (default ``rtol``).
+        """
         body = np.array([0.01, 0.1, 0.01, 0.1, 0.01, 0.1])
         plant = [plant_scale(p)[2:2 + self.n_corner] for p in fc.corners]
         ctrl = [self.corner_scale(p) for p in fc.corners]
@@ -194,7 +250,13 @@ modal skyhook."""
 
 
 def get_full_system(name: str) -> FullCarSystem:
-    """The full-car system ``name`` (built on first use); a clear error for an unknown one."""
+    """The full-car system ``name`` (built on first use); a clear error for an unknown one.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`SYSTEM_NAMES` (case-insensitive).
+    """
     if not isinstance(name, str):
         raise TypeError(f"system must be a string naming one of {', '.join(SYSTEM_NAMES)} "
                         f"(got {type(name).__name__})")
@@ -210,7 +272,15 @@ def get_full_system(name: str) -> FullCarSystem:
 
 def resolve_road4(case: int | None, road: Road | Road4 | None) -> Road4:
     """The four-wheel road: a Road4 as given, a Road (or Case n) under all four wheels in
-    phase; neither: Case 1 in phase."""
+    phase; neither: Case 1 in phase.
+
+    Parameters
+    ----------
+    case : int or None
+        The paper's Case 1-4.
+    road : Road4, Road or None
+        The road given.
+    """
 
     if isinstance(road, Road4):
         if case is not None:
@@ -254,6 +324,8 @@ def simulate_full(system: str = "passive", case: int | None = None,
         holds FullCarParams fields.
     x0 : dict, optional
         Initial values of some states by name (``heave``, ``pitch_rate``, ``xu_fl``, ...).
+    case, t_end, dt_out, method, rtol, atol_scale, max_step, dt, backend, scipy_method, max_steps
+        As in :func:`suspensionlab.simulate`.
 
     Returns
     -------
