@@ -49,6 +49,11 @@ def split_wheels(text: str) -> tuple[str, str | tuple[str, ...] | None]:
     ('bump:0.05x2.5@20', ('fl', 'rr'))
     >>> split_wheels("iso:C@20")
     ('iso:C@20', None)
+
+    Parameters
+    ----------
+    text : str
+        A full-car road spec: a quarter-car spec, optionally ending in ``:wheels=...``.
     """
     if not isinstance(text, str):
         raise ValueError(f"road spec must be a string (got {text!r})")
@@ -74,7 +79,13 @@ def split_wheels(text: str) -> tuple[str, str | tuple[str, ...] | None]:
 
 def parse_full_spec(text: str):
     """The quarter-car RoadSpec of a full-car road spec (validated; see :func:`split_wheels`);
-    ``:wheels=`` on an ISO road is refused (its two tracks cover all four wheels)."""
+    ``:wheels=`` on an ISO road is refused (its two tracks cover all four wheels).
+
+    Parameters
+    ----------
+    text : str
+        A full-car road spec: a quarter-car spec, optionally ending in ``:wheels=...``.
+    """
 
     base, wheels = split_wheels(text)
     sp = parse_road_spec(base)
@@ -85,7 +96,19 @@ def parse_full_spec(text: str):
 
 
 def full_road(text: str, seed: int, wheelbase: float = 2.6, track: float = 1.5) -> Road4:
-    """The four-wheel road of a full-car road spec with the seed of a seeded road."""
+    """The four-wheel road of a full-car road spec with the seed of a seeded road.
+
+    Parameters
+    ----------
+    text : str
+        A full-car road spec: a quarter-car spec, optionally ending in ``:wheels=...``.
+    seed : int
+        The seed of a seeded road whose spec gives none.
+    wheelbase : float
+        a + b, m.
+    track : float
+        Distance between the left and right wheels, m.
+    """
     base, wheels = split_wheels(text)
     parse_full_spec(text)
     return from_spec(base, wheels="all" if wheels is None else wheels, track=track,
@@ -94,7 +117,15 @@ def full_road(text: str, seed: int, wheelbase: float = 2.6, track: float = 1.5) 
 
 def run_full_job(job, params=None) -> dict[str, Any]:
     """One full-car arena run (:class:`suspensionlab.arena.Job` with ``vehicle="full"``):
-    a row with the job, its status, :func:`~.comfort.vehicle_scores` and its step count."""
+    a row with the job, its status, :func:`~.comfort.vehicle_scores` and its step count.
+
+    Parameters
+    ----------
+    job : Job
+        The run (``vehicle="full"``).
+    params : FullCarParams, Params or dict, optional
+        The car (default: the default car); the job's budget sets every corner's current limit.
+    """
 
     fc = resolve_fullcar_params(params)
     # the budget owns every corner's current limit

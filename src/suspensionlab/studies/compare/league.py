@@ -47,7 +47,15 @@ def _cell(mean: float, sd: float) -> str:
 
 def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS) -> str:
     """The league as Markdown: one table per budget, one row per road and controller, one
-    column per score in ``keys``."""
+    column per score in ``keys``.
+
+    Parameters
+    ----------
+    lg : pandas.DataFrame
+        The league (:func:`league`).
+    keys : tuple of str
+        The score columns shown.
+    """
     out = ["# suspensionlab compare: the league", ""]
     out.append("Mean ± standard deviation over seeds; lower is better for every column. "
                "`finished` counts the runs that did not diverge or were not refused. Scores: "
@@ -69,6 +77,13 @@ def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS) -> str:
 
 
 def league_html(md: str) -> str:
+    """The league's Markdown as a self-contained HTML page.
+
+    Parameters
+    ----------
+    md : str
+        The league as Markdown (:func:`league_markdown`).
+    """
     from markdown_it import MarkdownIt
 
     body = MarkdownIt("commonmark").enable("table").render(md)
@@ -81,7 +96,13 @@ def league_html(md: str) -> str:
 
 def relative_figures(lg) -> dict[str, Any]:
     """The figures relative to passive, one per budget: none without passive or without a
-    controller to compare with it."""
+    controller to compare with it.
+
+    Parameters
+    ----------
+    lg : pandas.DataFrame
+        The league (:func:`league`).
+    """
     ctrls = set(lg.controller)
     if "passive" not in ctrls or len(ctrls) < 2:
         return {}
@@ -89,7 +110,15 @@ def relative_figures(lg) -> dict[str, Any]:
 
 
 def fig_relative(lg, budget: str):
-    """Bars of BAR_KEYS relative to passive, per road, one bar per controller."""
+    """Bars of BAR_KEYS relative to passive, per road, one bar per controller.
+
+    Parameters
+    ----------
+    lg : pandas.DataFrame
+        The league (:func:`league`).
+    budget : {"ideal", "rated"}
+        The current budget shown.
+    """
     import matplotlib.pyplot as plt
 
     sub = lg[lg.budget == budget].copy()
@@ -116,7 +145,15 @@ def fig_relative(lg, budget: str):
 
 
 def fig_psd(runs: dict[str, Any], road: str):
-    """Welch PSD of the body acceleration with |Wk|^2 scaled onto the axis."""
+    """Welch PSD of the body acceleration with |Wk|^2 scaled onto the axis.
+
+    Parameters
+    ----------
+    runs : dict of str to Result
+        One run per controller (:func:`spectral_runs`).
+    road : str
+        The road spec they ran on (the title).
+    """
     import matplotlib.pyplot as plt
     from scipy.signal import welch
 
@@ -143,7 +180,15 @@ def fig_psd(runs: dict[str, Any], road: str):
 
 
 def transmissibility(res, signal: str) -> tuple[np.ndarray, np.ndarray]:
-    """(f, |P_xy / P_xx|) from the road xr to ``signal`` ("as" or "tire": F_contact - W)."""
+    """(f, |P_xy / P_xx|) from the road xr to ``signal`` ("as" or "tire": F_contact - W).
+
+    Parameters
+    ----------
+    res : Result
+        A run on a random road.
+    signal : {"as", "tire"}
+        The body acceleration (m/s^2) or the dynamic tire load F_contact - W (N).
+    """
     from scipy.signal import csd, welch
 
     fs = 1.0 / (res.t[1] - res.t[0])
@@ -157,6 +202,15 @@ def transmissibility(res, signal: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fig_transmissibility(runs: dict[str, Any], road: str):
+    """Road-to-body-acceleration and road-to-tire-load transmissibility, one line per controller.
+
+    Parameters
+    ----------
+    runs : dict of str to Result
+        One run per controller (:func:`spectral_runs`).
+    road : str
+        The road spec they ran on (the title).
+    """
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
@@ -182,7 +236,13 @@ def fig_transmissibility(runs: dict[str, Any], road: str):
 
 
 def fig_comfort_vs_holding(lg):
-    """Wk r.m.s. against r.m.s. tire load / W, per controller, averaged over the roads."""
+    """Wk r.m.s. against r.m.s. tire load / W, per controller, averaged over the roads.
+
+    Parameters
+    ----------
+    lg : pandas.DataFrame
+        The league (:func:`league`).
+    """
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -205,7 +265,17 @@ def fig_comfort_vs_holding(lg):
 
 
 def spectral_runs(controllers, road: str, params=None) -> dict[str, Any]:
-    """One run per controller (seed 0, ideal budget) on ``road``, keeping the signals."""
+    """One run per controller (seed 0, ideal budget) on ``road``, keeping the signals.
+
+    Parameters
+    ----------
+    controllers : sequence of str
+        The controllers.
+    road : str
+        A road spec (seed 0).
+    params : Params, dict or path, optional
+        The parameters (default: the calibrated defaults).
+    """
 
     sp = parse_road_spec(road)
     out = {}
@@ -227,7 +297,19 @@ FULL_CAR_HEADER = (
 def write_league(df, out: str | Path, params=None,
                  vehicle: str = "quarter") -> dict[str, Path]:
     """Write the league files and figures of ``df`` (rows of :func:`compare`) into ``out``
-    (for the full car, without the quarter car's spectral figures)."""
+    (for the full car, without the quarter car's spectral figures).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs, one row each (:func:`suspensionlab.compare`).
+    out : str or Path
+        The output folder (claimed for ``compare``: :mod:`suspensionlab.infra.outdir`).
+    params : Params, dict or path, optional
+        The parameters of the spectral runs.
+    vehicle : {"quarter", "full"}
+        The vehicle the runs are of.
+    """
 
     out = outdir.claim(out, "compare")
     lg = league(df)
@@ -260,7 +342,13 @@ def write_league(df, out: str | Path, params=None,
 
 def league(df):
     """Mean and spread (standard deviation over seeds; 0 for one seed) of every score per
-    controller, road and budget, with the number of runs and of finished runs."""
+    controller, road and budget, with the number of runs and of finished runs.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs, one row each (:func:`suspensionlab.compare`).
+    """
     keys = ["controller", "road", "budget"]
     g = df.groupby(keys, sort=False)
     mean = g[list(SCORE_KEYS)].mean()
@@ -273,7 +361,15 @@ def league(df):
 
 def relative_to_passive(lg, key: str) -> np.ndarray:
     """Each row's mean ``key`` divided by the passive suspension's on the same road and
-    budget (NaN where passive was not run)."""
+    budget (NaN where passive was not run).
+
+    Parameters
+    ----------
+    lg : pandas.DataFrame
+        The league (:func:`league`).
+    key : str
+        The score.
+    """
     base = lg[lg.controller == "passive"].set_index(["road", "budget"])[key]
     return lg[key].to_numpy() / np.array([base.get((r, b), np.nan)
                                           for r, b in zip(lg.road, lg.budget)])

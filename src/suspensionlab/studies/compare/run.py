@@ -41,7 +41,23 @@ DEFAULT_ROADS = ("case1", "case2", "case3", "case4", "bump:0.05x2.5@20", "iso:C@
 
 @dataclass(frozen=True)
 class Job:
-    """One run of the arena."""
+    """One run of the arena.
+
+    Parameters
+    ----------
+    controller : str
+        The system (a controller name or "passive").
+    road : str
+        A road spec (:func:`suspensionlab.road.parse_road_spec`; full car: with ``:wheels=``).
+    seed : int
+        The seed of a seeded road.
+    budget : {"ideal", "rated"}
+        The current budget: unlimited, or the valve's rated current.
+    t_end : float
+        Final time, s.
+    vehicle : {"quarter", "full"}
+        The quarter car or the full car.
+    """
 
     controller: str
     road: str
@@ -73,7 +89,23 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
     """Every run of a league, validated before any work: an unknown controller, a malformed
     road spec, a bad seed count or budget is refused with one line naming the culprit.
     ``vehicle="full"``: the full car's systems and road specs (``:wheels=``,
-    :mod:`suspensionlab.studies.compare.full`)."""
+    :mod:`suspensionlab.studies.compare.full`).
+
+    Parameters
+    ----------
+    controllers : str or sequence of str
+        The systems (comma-separated in one string, or a list).
+    roads : str or sequence of str
+        The road specs.
+    seeds : int
+        Seeds per seeded road, >= 1.
+    budgets : str or sequence of str
+        Current budgets, of ``"ideal"`` and ``"rated"``.
+    t_end : float, optional
+        Final time, s, in (0, 600] (default: each road's own).
+    vehicle : {"quarter", "full"}
+        The quarter car or the full car.
+    """
     if vehicle not in VEHICLES:
         raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
     systems, parse = (SYSTEM_NAMES, parse_full_spec) if vehicle == "full" else (SYSTEMS,
@@ -113,7 +145,15 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
 
 
 def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
-    """One arena run: a row with the job, its status and its scores."""
+    """One arena run: a row with the job, its status and its scores.
+
+    Parameters
+    ----------
+    job : Job
+        The run.
+    params : Params, optional
+        The parameters (default: the calibrated defaults); the budget sets ``u_max_mA``.
+    """
 
     if job.vehicle == "full":
 
