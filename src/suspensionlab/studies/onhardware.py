@@ -46,7 +46,17 @@ COMFORT_TARGET = 0.8  # Wk r.m.s. at most 80 % of the passive's
 
 @dataclass(frozen=True)
 class Entry:
-    """A controller in the comparison: its label, system and design parameters."""
+    """A controller in the comparison: its label, system and design parameters.
+
+    Parameters
+    ----------
+    label : str
+        The name in the tables (e.g. "NAC hardware-1kHz").
+    system : str
+        The system ("passive", "nac", a registered controller).
+    params : Params
+        Its design parameters (a preset's, or the calibrated defaults).
+    """
 
     label: str
     system: str
@@ -73,7 +83,19 @@ def _t_end(spec: str) -> float:
 
 
 def run_one(entry: Entry, road: str, hardware: Hardware, seed: int = 0) -> dict[str, Any]:
-    """One run in the loop: a row with the entry, road, status, scores and loop verdicts."""
+    """One run in the loop: a row with the entry, road, status, scores and loop verdicts.
+
+    Parameters
+    ----------
+    entry : Entry
+        The controller: label, system, design parameters.
+    road : str
+        A road spec.
+    hardware : Hardware
+        The loop.
+    seed : int
+        The seed of the road (if seeded) and of the sensor noise.
+    """
 
     row: dict[str, Any] = {"entry": entry.label, "system": entry.system, "road": road,
                            "rate_hz": float(hardware.rate_hz), "status": "ok", "detail": ""}
@@ -108,7 +130,19 @@ def _job(args):
 
 def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS,
             rates_hz: Sequence[float] = (1000.0,), workers: int = 2) -> pd.DataFrame:
-    """Every entry on every road at every rate, each in :meth:`Hardware.ecu` at that rate."""
+    """Every entry on every road at every rate, each in :meth:`Hardware.ecu` at that rate.
+
+    Parameters
+    ----------
+    entries : sequence of Entry, optional
+        The controllers (default: :func:`default_entries`).
+    roads : sequence of str
+        Road specs (:func:`suspensionlab.road.parse_road_spec`).
+    rates_hz : sequence of float
+        ECU sample rates, Hz.
+    workers : int
+        Worker processes (<= 1: in this process).
+    """
 
     entries = list(entries or default_entries())
     jobs = [(e, r, Hardware.ecu(rate, params=e.params), 0)
@@ -130,7 +164,17 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
 def targets(df: pd.DataFrame, label: str = "NAC hardware-1kHz",
             rate_hz: float = 1000.0) -> list[dict[str, Any]]:
     """The verdicts of the module docstring for ``label`` at ``rate_hz``; each a dict with
-    id, claim, measured, holds."""
+    id, claim, measured, holds.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The rows of :func:`compare`.
+    label : str
+        The entry judged.
+    rate_hz : float
+        The sample rate judged, Hz.
+    """
     d = df[(df.entry == label) & (df.rate_hz == rate_hz)].set_index("road")
     if d.empty:
         raise ValueError(f"no runs of {label!r} at {rate_hz:g} Hz")

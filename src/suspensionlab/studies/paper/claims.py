@@ -33,19 +33,40 @@ def _tire_margin(r: Result) -> float:
 
 
 def st_decay_pct(r: Result) -> float:
+    """ST decay, %: 100 (1 - st_oscillation / max|ST|), st_oscillation the r.m.s. of ST after the
+    road input.
+
+    Parameters
+    ----------
+    r : Result
+        A run.
+    """
     m = r.metrics
     peak = max(abs(m["st_min"]), abs(m["st_max"]))
     return 100.0 * (1.0 - m["st_oscillation"] / peak)
 
 
 def tire_oscillation(r: Result) -> float:
+    """The r.m.s. of F_Dt / W after the road input ends (dimensionless).
+
+    Parameters
+    ----------
+    r : Result
+        A run.
+    """
     t_free = road_end(r.road.amplitude_windows())
     m = r.t >= t_free
     return float(np.sqrt(np.mean((r.F_Dt[m] / r.params.W) ** 2)))
 
 
 def tracking_errors(r: Result) -> dict[str, Any]:
-    """Table 3: position and velocity tracking errors of the NAC (y = xs - xf)."""
+    """Table 3: position and velocity tracking errors of the NAC (y = xs - xf).
+
+    Parameters
+    ----------
+    r : Result
+        A NAC run (it has the filter's xf, vf).
+    """
     e = r.xs - r.xf
     ev = r.vs - r.vf
     i = int(np.argmax(np.abs(e)))
@@ -67,7 +88,14 @@ def _row(cid: str, case: int | None, claim: str, paper: str, ours: str, holds: b
 
 
 def evaluate_claims(runs: Runs) -> list[dict[str, Any]]:
-    """One row per claim of docs/model.md section 7 (and the physical checks of issue 3)."""
+    """One row per claim of docs/model.md section 7 (and the physical checks of issue 3).
+
+    Parameters
+    ----------
+    runs : dict of (str, int) to Result
+        Every system's run on Cases 1-4, keyed (system, case)
+        (:func:`~suspensionlab.studies.paper.experiments.run_all`).
+    """
     R = runs
     m = {k: v.metrics for k, v in R.items()}
     cwin = {k: v.compensation_windows for k, v in R.items()}
@@ -229,7 +257,13 @@ READING_MEASURE = (
 
 def interval_union(iv: list[list[float]]) -> list[list[float]]:
     """The intervals ``iv`` ([t0, t1] pairs, any order, possibly overlapping) as disjoint,
-    sorted [t0, t1] pairs covering the same set."""
+    sorted [t0, t1] pairs covering the same set.
+
+    Parameters
+    ----------
+    iv : list of [float, float]
+        Intervals [t0, t1], s.
+    """
     out: list[list[float]] = []
     for a, b in sorted([float(a), float(b)] for a, b in iv):
         if b < a:
@@ -242,26 +276,50 @@ def interval_union(iv: list[list[float]]) -> list[list[float]]:
 
 
 def interval_length(iv: list[list[float]]) -> float:
-    """The total length (s) of the set the intervals cover (overlaps counted once)."""
+    """The total length (s) of the set the intervals cover (overlaps counted once).
+
+    Parameters
+    ----------
+    iv : list of [float, float]
+        Intervals [t0, t1], s.
+    """
     return sum(b - a for a, b in interval_union(iv))
 
 
 def interval_overlap(a: list[list[float]], b: list[list[float]]) -> float:
-    """The length (s) of the intersection of two interval sets."""
+    """The length (s) of the intersection of two interval sets.
+
+    Parameters
+    ----------
+    a, b : list of [float, float]
+        Two interval sets [t0, t1], s.
+    """
     ua, ub = interval_union(a), interval_union(b)
     return sum(max(0.0, min(y, v) - max(x, u)) for x, y in ua for u, v in ub)
 
 
 def interval_mismatch(ours: list[list[float]], paper: list[list[float]]) -> float:
     """The length (s) of the symmetric difference of two interval sets: the time one of them
-    covers and the other does not."""
+    covers and the other does not.
+
+    Parameters
+    ----------
+    ours, paper : list of [float, float]
+        Two interval sets [t0, t1], s: the reproduction's and the paper's.
+    """
     both = interval_overlap(ours, paper)
     return interval_length(ours) + interval_length(paper) - 2.0 * both
 
 
 def interval_jaccard(ours: list[list[float]], paper: list[list[float]]) -> float:
     """The Jaccard overlap |A and B| / |A or B| of two interval sets, in [0, 1]; 1 when both
-    cover nothing."""
+    cover nothing.
+
+    Parameters
+    ----------
+    ours, paper : list of [float, float]
+        Two interval sets [t0, t1], s: the reproduction's and the paper's.
+    """
     both = interval_overlap(ours, paper)
     either = interval_length(ours) + interval_length(paper) - both
     return 1.0 if either <= 0.0 else both / either
@@ -269,7 +327,15 @@ def interval_jaccard(ours: list[list[float]], paper: list[list[float]]) -> float
 
 def printed_intervals(iv: list[list[float]],
                       half: float = PRINT_HALF_RESOLUTION) -> list[list[float]]:
-    """Printed intervals as the measure reads them: an instant t becomes [t - half, t + half]."""
+    """Printed intervals as the measure reads them: an instant t becomes [t - half, t + half].
+
+    Parameters
+    ----------
+    iv : list of [float, float]
+        Intervals [t0, t1], s.
+    half : float
+        Half the resolution of the paper's printed times, s.
+    """
     return [[a - half, a + half] if a == b else [a, b] for a, b in iv]
 
 

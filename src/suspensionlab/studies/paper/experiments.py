@@ -25,7 +25,19 @@ HUMAN_BAND = (18.0, 50.0)  # rad/s, the band people feel most (paper's ref. [38]
 class Plan:
     """What to run: the output grid, the sweep frequencies and how long each sweep point
     settles before its amplitude is fitted (the slowest modes: the filter at delta0 =
-    1.27 1/s, the passive body at about 1.7 1/s)."""
+    1.27 1/s, the passive body at about 1.7 1/s).
+
+    Parameters
+    ----------
+    dt_out : float
+        Output grid spacing, s.
+    omegas : tuple of float
+        The sweep's road frequencies, rad/s.
+    sweep_settle : float
+        Time each sweep point settles before its amplitude is fitted, s.
+    workers : int
+        Worker processes.
+    """
 
     dt_out: float
     omegas: tuple[float, ...]
@@ -42,7 +54,19 @@ class Plan:
 
 
 def steady_amplitude(t: np.ndarray, y: np.ndarray, omega: float, t_fit: float) -> float:
-    """Amplitude of the omega-component of y over t >= t_fit (least-squares sine fit)."""
+    """Amplitude of the omega-component of y over t >= t_fit (least-squares sine fit).
+
+    Parameters
+    ----------
+    t : ndarray
+        Times, s.
+    y : ndarray
+        The signal on ``t``.
+    omega : float
+        The frequency fitted, rad/s.
+    t_fit : float
+        The fit uses t >= t_fit, s.
+    """
     m = t >= t_fit
     M = np.column_stack([np.sin(omega * t[m]), np.cos(omega * t[m]), np.ones(m.sum())])
     c = np.linalg.lstsq(M, y[m], rcond=None)[0]
@@ -72,7 +96,17 @@ def _case_run(args: tuple[str, int, float, Params]) -> Result:
 def run_all(plan: Plan, params: Params | None = None,
             progress: Callable[[str], None] | None = None):
     """Run every case and sweep point; returns (runs, sweep rows). Deterministic: the
-    results do not depend on the order in which the workers finish."""
+    results do not depend on the order in which the workers finish.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run.
+    params : Params, optional
+        The parameters (default: the calibrated defaults).
+    progress : callable, optional
+        Called with a short message as each run finishes.
+    """
     prm = params or Params()
     case_jobs = [(s, c, plan.dt_out, prm) for c in CASES for s in SYSTEMS]
     sweep_jobs = [(s, w, plan.sweep_settle, prm) for s in SYSTEMS for w in plan.omegas]
@@ -101,7 +135,19 @@ def run_cases(plan: Plan, params: Params,
               label: str = "") -> dict[tuple[str, int], Result]:
     """Run every system on Cases 1-4 only (no sweep), e.g. under another tire-contact reading;
     returns runs keyed (system, case), as :func:`run_all`. ``label`` prefixes the progress
-    messages."""
+    messages.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run.
+    params : Params
+        The parameters.
+    progress : callable, optional
+        Called with a short message as each run finishes.
+    label : str
+        Prefix of the progress messages.
+    """
     jobs = [(s, c, plan.dt_out, params) for c in CASES for s in SYSTEMS]
     runs: dict[tuple[str, int], Result] = {}
     with process_pool(plan.workers) as ex:
