@@ -107,7 +107,10 @@ def _collect() -> list[tuple[str, object]]:
                     continue
                 if isinstance(member, (classmethod, staticmethod)):
                     member = member.__func__
-                if inspect.isfunction(_python_function(member)):
+                # a method defined here (not one a base library injects, e.g. pydantic's
+                # model_post_init)
+                if (inspect.isfunction(_python_function(member))
+                        and _owner(member).startswith("suspensionlab")):
                     out.append((f"{qual}.{name}", member))
     return out
 

@@ -117,6 +117,17 @@ def draws(n: int, seed: int = 0, base: Params | None = None,
     """The sampled values: an (n, 5) array of ms (kg), Ku (m^2/mA), beta_e (Pa), Ps (Pa) and
     the friction scale (-), one row per variant (module docstring).
 
+    Parameters
+    ----------
+    n : int
+        Number of variants, in [1, MAX_VARIANTS].
+    seed : int
+        Seed of the draws, >= 0.
+    base : Params, optional
+        The nominal plant the ranges are centred on (default: the calibrated defaults).
+    sampling : str
+        One of :data:`SAMPLINGS` (e.g. "uniform").
+
     Raises
     ------
     ValueError
@@ -309,7 +320,16 @@ def _roads(roads: Sequence[str] | str, t_end: float | None) -> list[tuple[str, i
 
 def resolve_hardware(hardware: Any, design: Params):
     """A Hardware for the entry (a profile name resolved with its design parameters: the
-    rated current is a property of the ECU, not of the true plant), or None."""
+    rated current is a property of the ECU, not of the true plant), or None.
+
+    Parameters
+    ----------
+    hardware : Hardware, str, dict or None
+        A Hardware, a profile name (e.g. "ecu-1kHz"), a dict of its fields, or None (the
+        continuous loop).
+    design : Params
+        The entry's design parameters (a profile's rated current is the ECU's).
+    """
     if hardware is None:
         return None
 
@@ -325,7 +345,15 @@ def resolve_hardware(hardware: Any, design: Params):
 
 def noise_seed(seed: int, variant: int) -> int:
     """The sensor-noise seed of a variant: the same for every entry and road (common random
-    numbers), independent between variants."""
+    numbers), independent between variants.
+
+    Parameters
+    ----------
+    seed : int
+        The study's seed.
+    variant : int
+        The variant's index.
+    """
     return int(np.random.SeedSequence([seed, variant]).generate_state(1)[0])
 
 

@@ -133,6 +133,15 @@ class SweepWarning(UserWarning):
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    text : str
+        Its content.
+    """
     return atomic_write(path, lambda f: f.write(text))
 
 
@@ -147,7 +156,21 @@ _KEYS = {"uniform": {"low", "high"}, "normal": {"mean", "std", "low", "high"},
 
 
 class Dist(BaseModel):
-    """The distribution of one varied parameter."""
+    """The distribution of one varied parameter.
+
+    Parameters
+    ----------
+    dist : {"uniform", "normal", "list", "grid"}
+        The distribution: uniform on [low, high]; normal (mean, std), truncated to [low, high]
+        when given; a random draw from ``values``; or every one of ``values``, crossed with the
+        other grids.
+    low, high : float, optional
+        Bounds, in the parameter's unit (:class:`~suspensionlab.params.Params`).
+    mean, std : float, optional
+        Of the normal distribution, same unit; std > 0.
+    values : list of float, optional
+        Of a list or a grid, same unit.
+    """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
     dist: Literal["uniform", "normal", "list", "grid"]
@@ -184,7 +207,29 @@ class Dist(BaseModel):
 
 
 class SweepSection(BaseModel):
-    """The ``[sweep]`` table."""
+    """The ``[sweep]`` table.
+
+    Parameters
+    ----------
+    systems : list of {"nac", "annc", "passive"}
+        The systems, at least one.
+    cases : list of int
+        The paper's Cases (1-4).
+    roads : list of str
+        Road CSV files, relative to the spec.
+    samples : int
+        Monte Carlo draws (crossed with every grid), >= 1.
+    seed : int
+        Seed of the draws, >= 0.
+    t_end : float
+        Final time of every run, s, in (0, 1e4].
+    dt_out : float
+        Output grid spacing, s, in (0, 1].
+    rtol : float
+        Relative tolerance, in [1e-12, 1e-2].
+    chunk_size : int
+        Variants per Dask task, in [1, 100000].
+    """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
     systems: list[Literal["nac", "annc", "passive"]] = Field(min_length=1)
@@ -214,7 +259,17 @@ class SweepSection(BaseModel):
 
 
 class Spec(BaseModel):
-    """A validated sweep spec (see the module docstring)."""
+    """A validated sweep spec (see the module docstring).
+
+    Parameters
+    ----------
+    sweep : SweepSection
+        The ``[sweep]`` table.
+    params : dict of str to Dist
+        The varied parameters (``[params.NAME]`` tables).
+    base : dict
+        Fixed overrides for every run (``[base]``).
+    """
 
     model_config = ConfigDict(extra="forbid", strict=True)
     sweep: SweepSection
@@ -289,7 +344,13 @@ def last_event(road: Road) -> float:
     """The time after which the road no longer changes (0 for a flat road).
 
     The end of the last window, of the last sine segment that ends (a sinusoid without an
-    end is ignored), or of the last table interval over which the profile changes."""
+    end is ignored), or of the last table interval over which the profile changes.
+
+    Parameters
+    ----------
+    road : Road
+        The road.
+    """
     ends = [0.0]
     if road.windows.size:
         ends.append(float(road.windows[:, 1].max()))
@@ -306,6 +367,11 @@ def load_spec(path: str | Path) -> tuple[Spec, str]:
     """Parse and validate a spec, its roads and its size; returns it and its hash.
 
     The hash (SHA-256, hex) covers the validated spec and the content of every road CSV.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML spec.
 
     Raises
     ------
@@ -458,7 +524,13 @@ def _variant_table(spec: Spec) -> tuple[list[str], np.ndarray]:
 
 
 def draw_variants(spec: Spec) -> list[dict[str, float]]:
-    """The parameter variants: ``samples`` random draws crossed with every grid."""
+    """The parameter variants: ``samples`` random draws crossed with every grid.
+
+    Parameters
+    ----------
+    spec : Spec
+        The validated spec.
+    """
     names, table = _variant_table(spec)
     return [dict(zip(names, map(float, row))) for row in table]
 
@@ -466,7 +538,21 @@ def draw_variants(spec: Spec) -> list[dict[str, float]]:
 @dataclass(frozen=True, eq=False)
 class Plan:
     """Every run of a sweep, compactly: run_id = (system x road) group * n_variants +
-    variant, and chunks of ``chunk_size`` variants that never mix systems or roads."""
+    variant, and chunks of ``chunk_size`` variants that never mix systems or roads.
+
+    Parameters
+    ----------
+    systems : tuple of str
+        The systems, in the spec's order.
+    roads : tuple of str
+        The roads' names.
+    names : tuple of str
+        The varied parameters, in name order.
+    variants : ndarray, shape (n_variants, len(names))
+        Every variant's values.
+    chunk_size : int
+        Variants per chunk.
+    """
 
     systems: tuple[str, ...]
     roads: tuple[str, ...]
@@ -492,11 +578,25 @@ class Plan:
         return out
 
     def run_ids(self, chunk: tuple[int, int, int, int]) -> range:
+        """The run_ids of one chunk.
+
+        Parameters
+        ----------
+        chunk : tuple of 4 int
+            (system index, road index, first variant, end variant) of :attr:`chunks`.
+        """
         si, ri, v0, v1 = chunk
         g = (si * len(self.roads) + ri) * self.n_variants
         return range(g + v0, g + v1)
 
     def runs(self, chunk: tuple[int, int, int, int]) -> list[dict[str, Any]]:
+        """The runs of one chunk: run_id, system, road, variant and the variant's values.
+
+        Parameters
+        ----------
+        chunk : tuple of 4 int
+            (system index, road index, first variant, end variant) of :attr:`chunks`.
+        """
         si, ri, v0, v1 = chunk
         return [{"run_id": rid, "system": self.systems[si], "road": self.roads[ri],
                  "variant": vi, **dict(zip(self.names, map(float, self.variants[vi])))}
@@ -504,7 +604,13 @@ class Plan:
 
 
 def make_plan(spec: Spec) -> Plan:
-    """Draw and validate every variant (the error names the variant and the field)."""
+    """Draw and validate every variant (the error names the variant and the field).
+
+    Parameters
+    ----------
+    spec : Spec
+        The validated spec.
+    """
     names, table = _variant_table(spec)
     base = make_params(spec.base)
     base_dump = base.model_dump()
@@ -528,13 +634,27 @@ def make_plan(spec: Spec) -> Plan:
 
 
 def plan_runs(spec: Spec) -> list[dict[str, Any]]:
-    """Every run: system x road x variant, with a stable run_id; validated up front."""
+    """Every run: system x road x variant, with a stable run_id; validated up front.
+
+    Parameters
+    ----------
+    spec : Spec
+        The validated spec.
+    """
     plan = make_plan(spec)
     return [r for c in plan.chunks for r in plan.runs(c)]
 
 
 def chunk_runs(runs: list[dict], size: int) -> list[list[dict]]:
-    """Chunks never mix systems or roads (a chunk is one batch call)."""
+    """Chunks never mix systems or roads (a chunk is one batch call).
+
+    Parameters
+    ----------
+    runs : list of dict
+        The runs, grouped by system and road (:func:`plan_runs`).
+    size : int
+        Most runs per chunk.
+    """
     chunks: list[list[dict]] = []
     for _, grp in itertools.groupby(runs, key=lambda r: (r["system"], r["road"])):
         grp = list(grp)
@@ -547,7 +667,20 @@ def run_chunk(chunk: list[dict], road: Road, settings: dict[str, Any],
     """One Dask task: the batch engine on one chunk; returns its rows as a DataFrame.
 
     The road travels with the task (not its path), so every chunk runs the road that was
-    hashed, even if the file changes during the sweep."""
+    hashed, even if the file changes during the sweep.
+
+    Parameters
+    ----------
+    chunk : list of dict
+        The chunk's runs (one system, one road).
+    road : Road
+        Their road.
+    settings : dict
+        ``names`` (the varied parameters), ``base`` (fixed overrides), ``t_end``, ``dt_out``,
+        ``rtol``.
+    threads : int, optional
+        Numba threads (default: all cores).
+    """
     import pandas as pd
 
 
@@ -573,6 +706,15 @@ def _flatten(df):
 
 
 def chunk_path(out: Path, i: int) -> Path:
+    """The file of chunk ``i``: ``OUT/chunks/chunk-NNNNN.parquet``.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    i : int
+        The chunk's index.
+    """
     return out / "chunks" / f"chunk-{i:05d}.parquet"
 
 
@@ -585,7 +727,17 @@ def _sha256(path: Path) -> str | None:
 
 class Manifest:
     """OUT/manifest.json: the spec hash, the road hashes, the finished chunks and the
-    SHA-256 of each chunk file; rewritten atomically after every chunk."""
+    SHA-256 of each chunk file; rewritten atomically after every chunk.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    spec : Spec
+        The validated spec.
+    n_chunks : int
+        The number of chunks of the sweep.
+    """
 
     FORMAT = 2
 
@@ -678,13 +830,22 @@ def run_sweep(spec_path: str | Path, out: str | Path, scheduler: str | None = No
 
     Parameters
     ----------
-    spec_path : path of the TOML spec (see the module docstring).
-    out : the output folder (claimed with :func:`suspensionlab.outdir.claim`).
-    scheduler : None for a dask.distributed LocalCluster with ``workers`` worker processes,
+    spec_path : str or Path
+        The TOML spec (see the module docstring).
+    out : str or Path
+        The output folder (claimed with :func:`suspensionlab.outdir.claim`).
+    scheduler : str, optional
+        None for a dask.distributed LocalCluster with ``workers`` worker processes,
         ``"inprocess"`` to run the chunks here one after another (no Dask), or the address
         of a running, trusted scheduler (``tcp://host:8786``). ``client`` overrides them.
-    progress : called with (message, chunks in all, chunks done).
-    notify : called with a one-line message about something repaired (a damaged chunk
+    workers : int
+        Worker processes of the LocalCluster (``scheduler=None`` only).
+    progress : callable, optional
+        Called with (message, chunks in all, chunks done).
+    client : dask.distributed.Client, optional
+        A client to run the chunks with, instead of ``scheduler`` (not closed here).
+    notify : callable, optional
+        Called with a one-line message about something repaired (a damaged chunk
         recomputed); default: a :class:`SweepWarning`.
 
     Raises
@@ -812,7 +973,19 @@ def _output_names(n_chunks: int, params) -> list[str]:
 
 def finalise(out: Path, spec: Spec, plan: Plan, manifest: Manifest) -> dict[str, Any]:
     """Concatenate the chunks (checked against their checksums and run_ids) into
-    runs.parquet; write the summary and the figures."""
+    runs.parquet; write the summary and the figures.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    spec : Spec
+        The validated spec.
+    plan : Plan
+        Its plan.
+    manifest : Manifest
+        The finished chunks and their checksums.
+    """
     import pandas as pd
 
 
@@ -850,7 +1023,15 @@ def finalise(out: Path, spec: Spec, plan: Plan, manifest: Manifest) -> dict[str,
 
 def summarise(df, param_names: list[str]) -> dict[str, Any]:
     """Quantiles of every metric and the probabilities of liftoff and of reaching a travel
-    limit, per system and road."""
+    limit, per system and road.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs (runs.parquet).
+    param_names : list of str
+        The varied parameters.
+    """
     groups = {}
     for (system, road), g in df.groupby(["system", "road"], sort=True):
         ok = g[g["status"] == "ok"]
@@ -897,7 +1078,13 @@ METRIC_LABELS = {
 
 
 def param_label(name: str) -> str:
-    """An axis label from the parameter table: ``"ms, sprung (body) mass (kg)"``."""
+    """An axis label from the parameter table: ``"ms, sprung (body) mass (kg)"``.
+
+    Parameters
+    ----------
+    name : str
+        A field of :class:`~suspensionlab.params.Params`.
+    """
     row = next((r for r in Params.field_table() if r["name"] == name), None)
     if row is None:
         return name
@@ -909,7 +1096,15 @@ def param_label(name: str) -> str:
 
 def sweep_figures(df, params: list[str]) -> dict[str, Any]:
     """The histograms of four metrics and a scatter of compensation against each varied
-    parameter, one colour per system and road; figures by file stem."""
+    parameter, one colour per system and road; figures by file stem.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs (runs.parquet).
+    params : list of str
+        The varied parameters.
+    """
 
     ok = df[df["status"] == "ok"]
     groups = list(ok.groupby(["system", "road"]))
