@@ -57,7 +57,7 @@ class Road:
         Times of a sampled table road, s, strictly increasing (empty: none).
     table_c : ndarray, shape (4, n - 1)
         The cubic (PCHIP) of each interval of the table, highest power first: xr = ((c0 dt + c1)
-    dt + c2) dt + c3 with dt = t - table_t[k] (m/s^3, m/s^2, m/s, m).
+        dt + c2) dt + c3 with dt = t - table_t[k] (m/s^3, m/s^2, m/s, m).
     description : str
         One line saying what the road is.
     """

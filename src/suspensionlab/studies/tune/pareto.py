@@ -34,7 +34,15 @@ def trials_frame(study, spec: TuneSpec):
     """One row per trial: number, state, feasible, reason, same_as (the earlier trial whose
     result a trial with the same parameters reused), the objectives, the constraint values
     (``c_<name>``) and the parameters. ``df.attrs["objectives"]`` names the
-    objective columns."""
+    objective columns.
+
+    Parameters
+    ----------
+    study : optuna.study.Study
+        The study.
+    spec : TuneSpec
+        The validated spec.
+    """
     import pandas as pd
 
     rows = []
@@ -63,7 +71,15 @@ def pareto(df, objectives: list[str] | None = None):
 
     A row is dominated if another feasible row is no worse in every objective and better in
     one. Rows of a state other than COMPLETE (when a ``state`` column exists) are left out;
-    equal rows are all kept. Sorted by the first objective."""
+    equal rows are all kept. Sorted by the first objective.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    objectives : list of str, optional
+        The objective columns (default: ``df.attrs["objectives"]``).
+    """
     objectives = list(objectives or df.attrs.get("objectives") or [])
     if not objectives:
         raise ValueError("pareto: name the objective columns")
@@ -87,7 +103,15 @@ def _fmt(v: Any) -> str:
 
 
 def param_file_text(spec: TuneSpec, row: dict[str, Any]) -> str:
-    """A parameter file ``suspensionlab run --params`` reads, with its provenance."""
+    """A parameter file ``suspensionlab run --params`` reads, with its provenance.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        The validated spec.
+    row : dict
+        A trial's row of :func:`trials_frame` (number, objectives, ``c_<name>``, parameters).
+    """
     lines = [f"# suspensionlab tune: study {spec.study.name!r}, seed {spec.study.seed}, "
              f"trial {int(row['number'])}",
              f"# controller {spec.study.controller}; spec sha256 {spec.digest()[:16]}",
@@ -106,7 +130,17 @@ def _write_text(out: Path, name: str, text: str) -> None:
 
 
 def write_outputs(df, spec: TuneSpec, out: Path) -> None:
-    """trials.csv, pareto.csv, pareto.png, summary.md/.html and params/ of the front."""
+    """trials.csv, pareto.csv, pareto.png, summary.md/.html and params/ of the front.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    spec : TuneSpec
+        The validated spec.
+    out : Path
+        The study's output folder.
+    """
     front = pareto(df, spec.objective_keys)
     names = list(OUTPUTS) + [f"params/trial_{int(n)}.toml" for n in front.number]
     outdir.check_free(out, names)
@@ -175,7 +209,15 @@ def _table(d, cols: list[str]) -> list[str]:
 def binding_constraints(df, spec: TuneSpec) -> list[dict[str, Any]]:
     """Per constraint: how many COMPLETE trials violate it, how many violate only it, its
     median value over the trials and its largest value on the Pareto front (the closest
-    to binding, <= 0)."""
+    to binding, <= 0).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    spec : TuneSpec
+        The validated spec.
+    """
     done = df[df.state == "COMPLETE"]
     front = pareto(df, spec.objective_keys)
     cols = [f"c_{c}" for c in spec.constraint_names]
@@ -191,7 +233,17 @@ def binding_constraints(df, spec: TuneSpec) -> list[dict[str, Any]]:
 
 
 def summary_markdown(df, front, spec: TuneSpec) -> str:
-    """The study's summary: the spec, counts, the Pareto table, the binding constraints."""
+    """The study's summary: the spec, counts, the Pareto table, the binding constraints.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    front : pandas.DataFrame
+        Its Pareto front (:func:`pareto`).
+    spec : TuneSpec
+        The validated spec.
+    """
     done = df[df.state == "COMPLETE"]
     n_feas = int(done.feasible.astype(bool).sum())
     bind = binding_constraints(df, spec)

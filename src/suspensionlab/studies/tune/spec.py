@@ -96,6 +96,23 @@ class _Strict(BaseModel):
 
 
 class StudySection(_Strict):
+    """The ``[study]`` table.
+
+    Parameters
+    ----------
+    name : str
+        The study's name (letters, digits, ``.``, ``_``, ``-``).
+    controller : str
+        A controller of :data:`suspensionlab.controllers.CONTROLLERS`.
+    trials : int
+        Finished trials wanted (a rerun continues up to this).
+    sampler : {"nsga2", "tpe"}
+        Optuna's sampler.
+    population : int, optional
+        NSGA-II population (nsga2 only; default 50).
+    seed : int
+        The sampler's seed.
+    """
     name: str = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
     controller: str
     trials: int = Field(ge=1, le=MAX_TRIALS)
@@ -105,12 +122,34 @@ class StudySection(_Strict):
 
 
 class ParamRange(_Strict):
+    """One ``[parameters.NAME]`` table: the range of a tuned field.
+
+    Parameters
+    ----------
+    low, high : float
+        The range of a tuned :class:`~suspensionlab.params.Params` field, in its unit.
+    log : bool
+        Sample on a log scale (then low > 0).
+    """
     low: float
     high: float
     log: bool = False
 
 
 class RoadsSection(_Strict):
+    """The ``[roads]`` table.
+
+    Parameters
+    ----------
+    specs : list of str
+        Road specs (:func:`suspensionlab.road.parse_road_spec`), 1 to 50.
+    seeds : list of int
+        ISO roads run once per seed; the others with ``seeds[0]``.
+    t_end : dict of str to float
+        Run length per road, s (default: the arena's).
+    no_liftoff : list of str, optional
+        The roads the ``liftoff`` constraint applies to.
+    """
     specs: list[str] = Field(min_length=1, max_length=50)
     seeds: list[int] = Field(default_factory=lambda: [0], min_length=1, max_length=100)
     t_end: dict[str, float] = Field(default_factory=dict)
@@ -118,12 +157,40 @@ class RoadsSection(_Strict):
 
 
 class ObjectivesSection(_Strict):
+    """The ``[objectives]`` table.
+
+    Parameters
+    ----------
+    keys : list of str
+        Score keys minimised (:data:`~suspensionlab.scoring.scores.SCORE_KEYS`).
+    roads : list of str, optional
+        The roads they are averaged over (default: the ISO roads).
+    """
     keys: list[str] = Field(default_factory=lambda: list(DEFAULT_OBJECTIVES), min_length=1,
                             max_length=len(SCORE_KEYS))
     roads: list[str] | None = None
 
 
 class ConstraintsSection(_Strict):
+    """The ``[constraints]`` table (every constraint on by default; a value <= 0 is met).
+
+    Parameters
+    ----------
+    current : bool
+        Peak sampled current <= ``current_limit_mA``.
+    current_limit_mA : float or "rated"
+        The limit, mA ("rated": the valve's rated current).
+    current_of : {"applied", "commanded"}
+        The current the valve received, or the command before the hardware's limit.
+    pl : bool
+        max |PL| / Ps < 1.
+    travel : bool
+        Travel use < 1 (inside ST_C and ST_E).
+    liftoff : bool
+        No time in the air on ``roads.no_liftoff``.
+    limit_cycle : bool
+        No limit cycle of the valve current (``metrics.detect_limit_cycle``).
+    """
     current: bool = True
     current_limit_mA: float | Literal["rated"] = "rated"
     current_of: Literal["applied", "commanded"] = "applied"
@@ -134,7 +201,24 @@ class ConstraintsSection(_Strict):
 
 
 class TuneSpec(_Strict):
-    """A validated tuning spec (module docstring); build it with :func:`load_spec`."""
+    """A validated tuning spec (module docstring); build it with :func:`load_spec`.
+
+    Parameters
+    ----------
+    study : StudySection
+        The ``[study]`` table.
+    parameters : dict of str to ParamRange
+        The tuned fields (``[parameters.NAME]``), 1 to 60.
+    roads : RoadsSection
+        The ``[roads]`` table.
+    hardware : dict
+        The ``[hardware]`` table: :class:`~suspensionlab.hardware.Hardware` fields, and an
+        optional ``profile``.
+    objectives : ObjectivesSection
+        The ``[objectives]`` table.
+    constraints : ConstraintsSection
+        The ``[constraints]`` table.
+    """
 
     study: StudySection
     parameters: dict[str, ParamRange] = Field(min_length=1, max_length=60)
@@ -169,7 +253,13 @@ class TuneSpec(_Strict):
         return [n for n in CONSTRAINTS if getattr(c, n)] + ["diverged"]
 
     def t_end(self, road: str) -> float:
-        """The run length of ``road``, s."""
+        """The run length of ``road``, s.
+
+        Parameters
+        ----------
+        road : str
+            One of ``roads.specs``.
+        """
 
         return float(self.roads.t_end.get(road, _parse(road).default_t_end()))
 
@@ -323,7 +413,13 @@ def _check_size(spec: TuneSpec, rate_hz: float) -> None:
 
 
 def check_spec(spec: TuneSpec) -> None:
-    """Every check of a spec that pydantic's types do not make (raises SpecError)."""
+    """Every check of a spec that pydantic's types do not make (raises SpecError).
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        The validated spec.
+    """
     _check_study(spec)
     _check_parameters(spec)
     _check_roads(spec)
@@ -351,7 +447,13 @@ def _format(err: ValidationError) -> str:
 
 
 def spec_from_dict(data: dict[str, Any]) -> TuneSpec:
-    """A validated TuneSpec from the TOML's dict; SpecError names the key (``spec.<key>``)."""
+    """A validated TuneSpec from the TOML's dict; SpecError names the key (``spec.<key>``).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML.
+    """
     try:
         spec = TuneSpec.model_validate(data)
     except ValidationError as err:
@@ -365,6 +467,11 @@ def spec_from_dict(data: dict[str, Any]) -> TuneSpec:
 
 def load_spec(path: str | Path) -> TuneSpec:
     """Read and validate a tuning spec (TOML).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
 
     Raises
     ------
@@ -387,7 +494,15 @@ def hardware_for(spec: TuneSpec, prm: Params):
     """The :class:`~suspensionlab.hardware.Hardware` of ``spec`` for parameters ``prm``
     (``u_max_mA = "rated"`` is :func:`suspensionlab.arena.rated_current_mA` of ``prm``).
 
-    Raises SpecError naming ``hardware.<field>``."""
+    Raises SpecError naming ``hardware.<field>``.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        The validated spec.
+    prm : Params
+        The parameters of the trial (a rated current depends on them).
+    """
     from pydantic import ValidationError
 
 
@@ -431,6 +546,13 @@ def hardware_for(spec: TuneSpec, prm: Params):
 
 
 def first_error(exc: Exception) -> str:
+    """The first error of an exception as one line (pydantic's first message).
+
+    Parameters
+    ----------
+    exc : Exception
+        A pydantic ValidationError or any other exception.
+    """
     errs = getattr(exc, "errors", None)
     if callable(errs):
         with contextlib.suppress(Exception):

@@ -529,7 +529,17 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
 
 
 def export(spec: TuneSpec | str | Path, out: str | Path, number: int) -> Path:
-    """Write ``params/trial_<number>.toml`` for a COMPLETE trial of the study in ``out``."""
+    """Write ``params/trial_<number>.toml`` for a COMPLETE trial of the study in ``out``.
+
+    Parameters
+    ----------
+    spec : TuneSpec, str or Path
+        The spec, or its TOML file.
+    out : str or Path
+        The study's output folder.
+    number : int
+        The trial, >= 0.
+    """
     if not isinstance(spec, TuneSpec):
         spec = load_spec(spec)
     if isinstance(number, bool) or not isinstance(number, int) or number < 0:
