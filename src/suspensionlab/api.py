@@ -50,7 +50,7 @@ def _doc() -> str:
     """The quarter car's docstring with the ``vehicle`` argument: one text for both."""
     doc = simulate_quarter.__doc__ or ""
     head, sep, tail = doc.partition("    Returns\n    -------")
-    doc = head + _VEHICLE_DOC + sep + tail
+    doc = head.rstrip("\n") + "\n" + _VEHICLE_DOC + sep + tail
     doc = doc.replace("one road: the quarter car (``suspensionlab.simulate`` with\n    "
                       "``vehicle=\"quarter\"``).", "one road, on the quarter car or the full car.")
     return doc.replace("from suspensionlab.sim.simulate import simulate_quarter",
