@@ -86,6 +86,9 @@ sphinx_gallery_conf = {
     "reset_modules": ("matplotlib",),
     "plot_gallery": "True",
     "abort_on_example_error": True,
+    # run every example at every build, changed or not: an example that a change of the
+    # package breaks must fail the build (tests/test_docs_site.py), not be served from cache
+    "run_stale_examples": True,
 }
 
 # --- the API pages ---------------------------------------------------------------------------
