@@ -35,6 +35,16 @@ def test_site_is_not_a_package_of_the_wheel():
     assert sorted(p.name for p in (ROOT / "docs").glob("*.py")) == ["__init__.py"]
 
 
+def test_every_chapter_is_in_the_site():
+    """Each docs/*.md has its include stub in docs/site/chapters and a place in the index."""
+    index = (SITE / "index.md").read_text()
+    for md in sorted((ROOT / "docs").glob("*.md")):
+        stub = SITE / "chapters" / md.name
+        assert stub.is_file(), f"{stub} missing: add the chapter to the site"
+        assert f"../../{md.name}" in stub.read_text(), stub
+        assert f"chapters/{md.stem}\n" in index, f"{md.name} is not in docs/site/index.md"
+
+
 @pytest.mark.docs
 def test_sphinx_build_has_no_warnings(tmp_path):
     out = tmp_path / "html"
