@@ -251,8 +251,8 @@ class HtmlAnchors(SphinxTransform):
 
 # --- pydantic models: their fields are their parameters ------------------------------------------
 def _pydantic_fields(app, what, name, obj, options, lines) -> None:
-    """Append the fields of a pydantic model (description and unit) as its Parameters, unless
-    its docstring has a Parameters section of its own."""
+    """Append the fields of a pydantic model (description, unit, evidence label) as its
+    Parameters, unless its docstring has a Parameters section of its own."""
     try:
         from pydantic import BaseModel
     except ImportError:  # pragma: no cover
@@ -267,12 +267,12 @@ def _pydantic_fields(app, what, name, obj, options, lines) -> None:
     lines += ["", "Parameters", "----------"]
     for fname, field in fields.items():
         extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
-        unit = extra.get("unit")
+        tags = "; ".join(str(extra[k]) for k in ("unit", "label") if extra.get(k))
         default = "" if field.is_required() else f", default {field.get_default()!r}"
         lines.append(f"{fname} : {_annotation(field.annotation)}{default}")
         desc = (field.description or "").strip() or "(undocumented)"
-        if unit:
-            desc += f" [{unit}]"
+        if tags:  # the unit and the evidence label (docs/model.md, "Evidence labels")
+            desc += f" [{tags}]"
         lines += [f"    {line}" for line in desc.splitlines()]
 
 
