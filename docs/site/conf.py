@@ -143,9 +143,10 @@ def _canonical(module, name: str) -> str | None:
     return None
 
 
-def _section(module_name: str, underline: str) -> str:
+def _section(module_name: str) -> str:
+    """The reST of one module: its docstring and members, and the table of its face."""
     module = importlib.import_module(module_name)
-    lines = [module_name, underline * len(module_name), ""]
+    lines = [module_name, "-" * len(module_name), ""]
     public = getattr(module, "__all__", None)
     if public is None:  # no __all__: autodoc takes the documented names the module defines
         lines += [f".. automodule:: {module_name}", "   :members:", ""]
@@ -161,7 +162,10 @@ def _section(module_name: str, underline: str) -> str:
         # currentmodule None: the table's entries are full names, not relative to this module
         lines += [".. rubric:: The public face (``__all__``), documented where defined", "",
                   ".. currentmodule:: None", "", ".. autosummary::", "   :nosignatures:", ""]
-        lines += [f"   ~{target}" for _, target in elsewhere if target]
+        lost = [n for n, target in elsewhere if target is None]
+        if lost:  # a face name the generator cannot trace would silently vanish
+            raise RuntimeError(f"{module_name}.__all__: cannot find where {lost} are defined")
+        lines += [f"   ~{target}" for _, target in elsewhere]
         lines.append("")
     return "\n".join(lines)
 
@@ -190,7 +194,7 @@ def write_api_pages(app=None) -> None:
             else:
                 mods = _modules(page)
             head = f"{page}\n{'=' * len(page)}\n\n"
-            body = "\n".join(_section(m, "-") for m in mods)
+            body = "\n".join(_section(m) for m in mods)
             _write(API_DIR / f"{page}.rst", head + _strip_first_heading(body, page))
 
 
