@@ -39,7 +39,15 @@ STEPS_PER_S = 20_000
 
 def run_full_job(job, params=None) -> dict[str, Any]:
     """One full-car arena run (:class:`suspensionlab.arena.Job` with ``vehicle="full"``):
-    a row with the job, its status, :func:`~.comfort.vehicle_scores` and its step count."""
+    a row with the job, its status, :func:`~.comfort.vehicle_scores` and its step count.
+
+    Parameters
+    ----------
+    job : Job
+        The run (``vehicle="full"``).
+    params : FullCarParams, Params or dict, optional
+        The car (default: the default car); the job's budget sets every corner's current limit.
+    """
 
     fc = resolve_fullcar_params(params)
     # the budget owns every corner's current limit
