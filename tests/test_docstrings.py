@@ -39,16 +39,7 @@ FACES = ("suspensionlab", "suspensionlab.road", "suspensionlab.sim", "suspension
 #: Modules being rewritten on another branch while this test was written: the names they
 #: define are skipped until that work is merged. Empty this set after the merge and fix what
 #: the test then reports (the docstrings of these modules were not touched here).
-PENDING = {
-    "suspensionlab.controllers",
-    "suspensionlab.controllers.base",
-    "suspensionlab.controllers.hinf",
-    "suspensionlab.controllers.lqr",
-    "suspensionlab.controllers.nac",
-    "suspensionlab.controllers.skyhook",
-    "suspensionlab.numerics.jit",
-    "suspensionlab.sim.systems",
-}
+PENDING: set[str] = set()
 
 
 def _modules(name: str) -> list[str]:
