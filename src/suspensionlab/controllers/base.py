@@ -47,7 +47,33 @@ N_CTRL_WORK = 1
 @jit
 def measure(t, ts, x, p, road, mask, y):
     """The road (xr, vr) and tire force at t, and the measurements y: the plant state and the
-    road where ``mask`` is 1, NaN elsewhere. Returns (xr, vr, F_Dt)."""
+    road where ``mask`` is 1, NaN elsewhere.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    ts : float
+        The time that selects the road's active components (inside the current step; see
+        :func:`~suspensionlab.road.profile.road_eval`), s.
+    x : ndarray
+        The closed loop's state: the plant's xs, vs, xu, vu, PL, Av (m, m/s, Pa, m^2) first,
+        then the controller's states.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    road : tuple of ndarray
+        The road's arrays (:attr:`Road.arrays <suspensionlab.road.profile.Road.arrays>`).
+    mask : ndarray, shape (8,)
+        1.0 for each of the signals of :data:`MEASURABLE` the controller measures, 0.0 for the
+        others (:attr:`Law.mask`).
+    y : ndarray, shape (8,)
+        Written: the measurements xs, vs, xu, vu, PL, Av, xr, vr (SI), NaN where ``mask`` is 0.
+
+    Returns
+    -------
+    xr, vr, F_Dt : float
+        Road height (m) and velocity (m/s), and the dynamic tire force of eq. 4 (N, unclipped).
+    """
     xr, vr = road_eval(t, ts, road[0], road[1], road[2], road[3])
     f_dt = tire_force(x[2], x[3], xr, vr, p)
     for i in range(N_PLANT):
@@ -81,19 +107,72 @@ def _loop_outputs(t, x, p, road, out):
 
 @jit
 def no_signals(t, y, xc, dxc, p, wk, out):
-    """The signal law of a controller without extra signals."""
+    """The signal law of a controller without extra signals: writes nothing.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI; NaN where not measured).
+    xc : ndarray
+        The controller's states.
+    dxc : ndarray
+        Their derivatives, as the law wrote them.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    wk : ndarray
+        Scratch.
+    out : ndarray, shape (0,)
+        The controller's signals (none).
+    """
     return None
 
 
 @jit
 def no_projection(xc, p):
-    """A controller whose states need no projection after a discrete update."""
+    """The projection of a controller whose states need none after a discrete update: leaves
+    ``xc`` as it is.
+
+    Parameters
+    ----------
+    xc : ndarray
+        The controller's states.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    """
     return None
 
 
 @dataclass(frozen=True)
 class Law:
-    """The compiled part of a controller: what it measures, its law and its signals."""
+    """The compiled part of a controller: what it measures, its law and its signals.
+
+    Attributes
+    ----------
+    name : str
+        The controller's name (a lower-case identifier); it names the compiled loop.
+    measures : tuple of str
+        The signals the law reads, from :data:`MEASURABLE` (``xs, vs, xu, vu, PL, Av, xr,
+        vr``); the others reach it as NaN.
+    law : numba dispatcher
+        The compiled law ``u = law(t, y, xc, p, dxc, wk)``: valve current u in mA, writes
+        ``dxc`` (calling convention in :mod:`suspensionlab.controllers.registry`).
+    signals : numba dispatcher
+        The compiled ``signals(t, y, xc, dxc, p, wk, out)`` that writes the controller's own
+        output signals into ``out`` (:func:`no_signals` if it has none).
+    n_work : int
+        Floats of scratch the law needs in ``wk``.
+    project : numba dispatcher
+        Compiled ``project(xc, p)``: keeps the states inside their set after a discrete-time
+        update (a projected adaptation law such as the NAC's beta_hat, eq. 50);
+        :func:`no_projection` by default.
+
+    Raises
+    ------
+    ValueError
+        ``measures`` names a signal that is not in :data:`MEASURABLE`.
+    """
 
     name: str
     measures: tuple[str, ...]
@@ -131,12 +210,40 @@ _LOOPS: dict[Law, tuple[Any, Any]] = {}
 class Controller:
     """A registered controller: a compiled :class:`Law` and how to start and scale it.
 
-    ``fixed`` are parameter values the controller imposes (an ablation such as the NAC
-    without its landing tire is the NAC law with ``kappa_Rh = 0``); ``source`` cites its
-    equations and ``tuning`` says how its gains were chosen. ``gains`` is the controller's
-    own :class:`~suspensionlab.model.gains.GainSet` (None: it has none, or its gains are
-    fields of :class:`~suspensionlab.model.params.Params`, as the built-in baselines').
     Two controllers are equal only if they are the same object.
+
+    Attributes
+    ----------
+    name : str
+        The name it is registered under (a lower-case identifier).
+    description : str
+        One line for tables and ``--help``.
+    law : Law
+        The compiled law, what it measures and its signals.
+    state_names : tuple of str
+        Names of the controller's own states ``xc``.
+    signal_names : tuple of str
+        Names of the extra signals the signal law writes into each run's results.
+    pack : callable(Params) -> ndarray
+        The parameter vector ``p`` before the controller's own gains
+        (:func:`suspensionlab.model.layout.pack` and whatever the controller adds).
+    initial_state : callable(Params) -> ndarray
+        The controller's states at rest.
+    state_scale : callable(Params) -> ndarray
+        Typical magnitude of each controller state (tolerances, divergence limits).
+    source : str
+        The reference of the law's equations.
+    tuning : str
+        How its gains were chosen.
+    fixed : dict of str to value
+        Parameter values the controller imposes (an ablation such as the NAC without its
+        landing tire is the NAC law with ``kappa_Rh = 0``).
+    gains : GainSet subclass or None
+        The controller's own :class:`~suspensionlab.model.gains.GainSet` (None: it has none,
+        or its gains are fields of :class:`~suspensionlab.model.params.Params`, as the
+        built-in baselines').
+    needs_tire_damping : bool
+        The controller uses the landing tire (eq. 13 divides by Ct): Ct = 0 is refused.
     """
 
     name: str
@@ -161,7 +268,20 @@ class Controller:
 
     def parameter_vector(self, prm: Any) -> np.ndarray:
         """The vector ``p`` the law receives: ``pack(prm)`` with the controller's own gains
-        (``prm.gains`` over the gain set's defaults) in ``p[GAINS:GAINS + n]``."""
+        (``prm.gains`` over the gain set's defaults) in ``p[GAINS:GAINS + n]``.
+
+        Parameters
+        ----------
+        prm : Params
+            The parameters of the run (with the values the controller fixes already applied,
+            see :func:`suspensionlab.sim.systems.effective_params`).
+
+        Returns
+        -------
+        ndarray
+            The parameter vector (:mod:`suspensionlab.model.layout`, then the gains at
+            :data:`~suspensionlab.model.gains.GAINS`).
+        """
         p = self.pack(prm)
         if self.gains is not None:
             g = gain_values(self.gains, self.name, prm.gains).vector()

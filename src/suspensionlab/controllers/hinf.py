@@ -127,7 +127,38 @@ def _require_slycot() -> None:
 @dataclass(frozen=True)
 class Design:
     """An H-infinity design: the generalised plant (scaled units), hinfsyn's controller, the
-    compiled one in the same units and in SI (measurements m -> u in mA), and the checks."""
+    compiled one in the same units and in SI (measurements m -> u in mA), and the checks.
+
+    Attributes
+    ----------
+    P : control.StateSpace
+        The generalised plant (:func:`generalised_plant`): inputs (w, u / u_ref), outputs
+        (z, y / e).
+    K_opt : control.StateSpace
+        The synthesised controller, scaled y -> u / u_ref (positive feedback u = K y).
+    K : control.StateSpace
+        The same with its fast modes residualised (:func:`residualise`): the compiled
+        controller.
+    gamma : float
+        hinfsyn's gamma (or the bisection's).
+    norm_opt : float
+        The closed-loop H-infinity norm with ``K_opt`` (checked: about gamma, <= it).
+    norm : float
+        The closed-loop H-infinity norm with ``K`` (checked: <= (1 + NORM_TOL) gamma).
+    norm_uncertain : float
+        The norm of the uncertainty block (w_F, w_Q -> z_F, z_Q) with ``K``; below 1 the loop
+        is robustly stable (small-gain theorem).
+    source : str
+        ``"hinfsyn"``, or ``"bisection"`` (SB10FD) where hinfsyn's result fails its check.
+    Ac : ndarray, shape (N_STATES, N_STATES)
+        The compiled controller's state matrix, 1/s (padded with poles :data:`PAD_POLE`).
+    Bc : ndarray, shape (N_STATES, 3)
+        Its input matrix from m = (xs - xu, vs, PL) in SI (m, m/s, Pa).
+    Cc : ndarray, shape (N_STATES,)
+        Its output row to u, mA per unit of (scaled) state.
+    Dc : ndarray, shape (3,)
+        Its feedthrough from m to u, mA per SI unit.
+    """
 
     P: Any  # control.StateSpace: inputs (w, u / u_ref), outputs (z, y / e)
     K_opt: Any  # the synthesised controller, scaled y -> u / u_ref (positive feedback u = K y)
@@ -144,7 +175,21 @@ class Design:
 
 
 def weights(prm) -> dict[str, float]:
-    """The design weights and scales (see the module doc), SI and mA."""
+    """The design weights and scales (see the module doc), SI and mA.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: the plant's, the LQR's Bryson maxima (``lqr_*``) and the ``hinf_*``
+        weights.
+
+    Returns
+    -------
+    dict of str to float
+        ``accel_max`` (m/s^2), ``travel_max`` (m), ``tire_max`` (m), ``u_ref`` (mA),
+        ``accel_hz`` (Hz), ``road_velocity`` (m/s), ``noise`` and ``flow_uncertainty``
+        (fractions) and ``friction_radius`` r_F = (Fc0 + Fs0) / (2 v_eps) (N s/m, eq. 5).
+    """
     return dict(accel_max=prm.lqr_accel_max, travel_max=prm.lqr_travel_max,
                 tire_max=prm.lqr_tire_max, u_ref=prm.lqr_u_ref_mA,
                 accel_hz=prm.hinf_accel_hz, road_velocity=prm.hinf_road_velocity,
@@ -155,7 +200,29 @@ def weights(prm) -> dict[str, float]:
 def design_model(prm) -> tuple[np.ndarray, ...]:
     """(A, B, E, B_F, B_Q, Kq): the LQR's model with the friction sector's centre as extra
     damping, and the input columns of a force between the masses (N) and a flow into the
-    cylinder (m^3/s)."""
+    cylinder (m^3/s).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: the plant's, the LQR's Bryson maxima (``lqr_*``) and the ``hinf_*``
+        weights.
+
+    Returns
+    -------
+    A : ndarray, shape (6, 6)
+        The state matrix of z = (xs - xu, vs, xu - xr, vu, PL, Av), damping Cs + sigma_f + r_F.
+    B : ndarray, shape (6, 1)
+        The input column of u, mA.
+    E : ndarray, shape (6, 1)
+        The input column of vr, m/s.
+    B_F : ndarray, shape (6, 1)
+        The input column of a friction force between the masses, N (eq. 5).
+    B_Q : ndarray, shape (6, 1)
+        The input column of a flow into the cylinder, m^3/s (eq. 9).
+    Kq : float
+        The valve's flow gain Cd sqrt(Ps / rho) at PL = 0, m/s.
+    """
 
     A, B, E = linear_model(prm)
     A = A.copy()
@@ -171,13 +238,37 @@ def design_model(prm) -> tuple[np.ndarray, ...]:
 
 
 def noise_levels(prm) -> np.ndarray:
-    """Sensor noise e_i (SI) of the measurements m = (xs - xu, vs, PL)."""
+    """Sensor noise e_i (SI) of the measurements m = (xs - xu, vs, PL).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (``hinf_noise``, the fraction of each measurement's scale).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        e in m, m/s, Pa: ``hinf_noise`` x (1 cm, 0.1 m/s, 10 bar).
+    """
     return weights(prm)["noise"] * _SZ[list(_MEAS_ROWS)]
 
 
 def generalised_plant(prm):
     """The generalised plant P (python-control StateSpace) in scaled units: states z / _SZ
-    and the weight state; inputs w and u / u_ref, outputs z and y / e (module doc)."""
+    and the weight state; inputs w and u / u_ref, outputs z and y / e (module doc).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: the plant's, the LQR's Bryson maxima (``lqr_*``) and the ``hinf_*``
+        weights.
+
+    Returns
+    -------
+    control.StateSpace
+        P with 7 states, 7 inputs (the 6 of w, then u / u_ref) and 9 outputs (the 6 of z,
+        then the 3 of y / e).
+    """
     import control
 
     w = weights(prm)
@@ -216,7 +307,18 @@ def generalised_plant(prm):
 
 
 def hinf_norm(sys) -> float:
-    """H-infinity norm of a system (python-control ``linfnorm``), inf if it is unstable."""
+    """H-infinity norm of a system (python-control ``linfnorm``), inf if it is unstable.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The system.
+
+    Returns
+    -------
+    float
+        Its H-infinity norm (relative tolerance 1e-8), or inf.
+    """
     import control
 
     if sys.nstates and np.max(np.linalg.eigvals(sys.A).real) >= 0:
@@ -226,7 +328,20 @@ def hinf_norm(sys) -> float:
 
 def residualise(K, fast: float = FAST):
     """K with its modes faster than ``fast`` (rad/s) replaced by their static gain
-    (singular perturbation: exact at frequencies well below ``fast``)."""
+    (singular perturbation: exact at frequencies well below ``fast``).
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        The controller.
+    fast : float
+        The threshold on the modes' magnitude, rad/s (default :data:`FAST`).
+
+    Returns
+    -------
+    control.StateSpace
+        The reduced controller (``K`` itself if no mode is faster than ``fast``).
+    """
     import control
     from scipy import linalg
 
@@ -265,7 +380,30 @@ def _achieved(P, K) -> float:
 def synthesise(P) -> tuple[Any, float, float, str]:
     """(K, gamma, achieved norm, source): python-control's ``hinfsyn`` if its controller
     achieves the gamma it reports; otherwise a bisection on gamma with SB10FD in which a
-    gamma counts only if its controller's closed loop is stable with a norm <= gamma."""
+    gamma counts only if its controller's closed loop is stable with a norm <= gamma.
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        The generalised plant (:func:`generalised_plant`): 1 control input (the last) and
+        3 measurements (the last outputs).
+
+    Returns
+    -------
+    K : control.StateSpace
+        The controller (positive feedback u = K y, scaled units).
+    gamma : float
+        The gamma it was synthesised for.
+    achieved : float
+        The closed-loop H-infinity norm with K.
+    source : str
+        ``"hinfsyn"`` or ``"bisection"``.
+
+    Raises
+    ------
+    ValueError
+        The bisection finds no controller either.
+    """
     import control
 
     try:
@@ -305,7 +443,26 @@ def synthesise(P) -> tuple[Any, float, float, str]:
 
 def design(prm) -> Design:
     """The H-infinity controller for ``prm`` (module doc); a one-line error if slycot is
-    missing or if the design misses its checks."""
+    missing or if the design misses its checks.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: the plant's, the LQR's Bryson maxima (``lqr_*``) and the ``hinf_*``
+        weights.
+
+    Returns
+    -------
+    Design
+        The design, its checks and the compiled matrices (SI, u in mA).
+
+    Raises
+    ------
+    HinfUnavailable
+        slycot is not installed.
+    ValueError
+        No controller is found, or the design misses its checks.
+    """
     _require_slycot()
     import control
     from scipy import linalg
@@ -345,7 +502,18 @@ _CACHE: dict[Any, Design] = {}
 
 
 def cached_design(prm) -> Design:
-    """:func:`design`, once per parameter set."""
+    """:func:`design`, once per parameter set.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (a hashable, immutable :class:`~suspensionlab.model.params.Params`).
+
+    Returns
+    -------
+    Design
+        The design, computed on the first call for ``prm``.
+    """
     if prm not in _CACHE:
         if len(_CACHE) > 64:
             _CACHE.clear()
@@ -354,7 +522,19 @@ def cached_design(prm) -> Design:
 
 
 def pack(prm) -> np.ndarray:
-    """The parameter vector with the controller's matrices from ``HINF`` on."""
+    """The parameter vector with the controller's matrices from ``HINF`` on.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (:func:`cached_design`).
+
+    Returns
+    -------
+    ndarray
+        :func:`suspensionlab.model.layout.pack` with Ac, Bc (row-major), Cc and Dc of the
+        design at ``p[HINF:]``.
+    """
     d = cached_design(prm)
     p = _pack(prm)
     p[H_A:H_B] = d.Ac.ravel()
@@ -366,7 +546,29 @@ def pack(prm) -> np.ndarray:
 
 @jit
 def law(t, y, xc, p, dxc, wk):
-    """u = Cc xc + Dc m, d xc / dt = Ac xc + Bc m, m = (xs - xu, vs, PL); mA."""
+    """u = Cc xc + Dc m, d xc / dt = Ac xc + Bc m, m = (xs - xu, vs, PL); mA.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI); xs, vs, xu, PL are read, the
+        others are NaN.
+    xc : ndarray, shape (N_STATES,)
+        The controller's (scaled) states.
+    p : ndarray
+        The parameter vector (:func:`pack`): Ac, Bc, Cc, Dc from ``HINF`` on.
+    dxc : ndarray, shape (N_STATES,)
+        Written: d xc / dt.
+    wk : ndarray
+        Scratch (unused).
+
+    Returns
+    -------
+    float
+        The valve current u, mA.
+    """
     m0 = y[0] - y[2]
     m1 = y[1]
     m2 = y[4]
@@ -384,14 +586,58 @@ def law(t, y, xc, p, dxc, wk):
 
 @jit
 def signals(t, y, xc, dxc, p, wk, out):
+    """The H-infinity controller has no signals of its own: writes nothing.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI).
+    xc : ndarray, shape (N_STATES,)
+        The controller's states.
+    dxc : ndarray, shape (N_STATES,)
+        Their derivatives.
+    p : ndarray
+        The parameter vector.
+    wk : ndarray
+        Scratch.
+    out : ndarray, shape (0,)
+        The controller's signals (none).
+    """
     return None
 
 
 def initial_state(prm) -> np.ndarray:
+    """The controller's states at rest: zeros.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (N_STATES,)
+        Zeros.
+    """
     return np.zeros(N_STATES)
 
 
 def state_scale(prm) -> np.ndarray:
+    """Typical magnitudes of the controller's states: :data:`STATE_SCALE` each (they are
+    scaled to the size of vs, see :func:`design`).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (N_STATES,)
+        The scales.
+    """
     return np.full(N_STATES, STATE_SCALE)
 
 

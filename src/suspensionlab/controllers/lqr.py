@@ -40,7 +40,26 @@ MEASURES = ("xs", "vs", "xu", "vu", "PL", "Av", "xr")
 
 
 def linear_model(prm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, E) of the design model: dz/dt = A z + B u + E vr."""
+    """(A, B, E) of the design model: dz/dt = A z + B u + E vr.
+
+    Eqs. 1-10 linearised at rest (module doc), z = (xs - xu, vs, xu - xr, vu, PL, Av) in
+    m, m/s, m, m/s, Pa, m^2; u in mA; vr in m/s.
+
+    Parameters
+    ----------
+    prm : Params
+        The plant's parameters (SI; the valve gain's nominal value is the mean of
+        Ku_min..Ku_max, m^2/mA).
+
+    Returns
+    -------
+    A : ndarray, shape (6, 6)
+        The state matrix.
+    B : ndarray, shape (6, 1)
+        The input column of the valve current u (mA).
+    E : ndarray, shape (6, 1)
+        The input column of the road velocity vr (m/s).
+    """
     ms, mu = prm.ms, prm.mu
     c = prm.Cs + prm.sigma_f
     kq = prm.Cd * math.sqrt(prm.Ps / prm.rho)
@@ -60,7 +79,22 @@ def linear_model(prm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def weights(prm) -> tuple[np.ndarray, np.ndarray]:
-    """Q and R of the cost (Bryson's rule with the maxima lqr_* of the parameters)."""
+    """Q and R of the cost (Bryson's rule with the maxima lqr_* of the parameters).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: the plant's and the maxima ``lqr_accel_max`` (m/s^2),
+        ``lqr_travel_max`` (m), ``lqr_tire_max`` (m) and ``lqr_u_ref_mA`` (mA).
+
+    Returns
+    -------
+    Q : ndarray, shape (6, 6)
+        The state weight C^T diag(1 / max^2) C of body acceleration, travel and tire
+        deflection.
+    R : ndarray, shape (1, 1)
+        The input weight 1 / u_ref^2, 1/mA^2.
+    """
     A, _, _ = linear_model(prm)
     C = np.vstack([A[1], np.eye(6)[0], np.eye(6)[2]])  # a_s, ST, tire deflection
     Q = C.T @ np.diag([prm.lqr_accel_max ** -2, prm.lqr_travel_max ** -2,
@@ -70,7 +104,24 @@ def weights(prm) -> tuple[np.ndarray, np.ndarray]:
 
 
 def design(prm) -> np.ndarray:
-    """The LQR gain K (1 x 6, mA per SI unit of z) by python-control's ``lqr``."""
+    """The LQR gain K (1 x 6, mA per SI unit of z) by python-control's ``lqr``.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (the plant's and the ``lqr_*`` maxima, see :func:`weights`).
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        K of the law u = -K z, z = (xs - xu, vs, xu - xr, vu, PL, Av).
+
+    Raises
+    ------
+    ParameterError
+        The Riccati equation has no solution for these parameters, or its gains are not
+        finite.
+    """
     import control
 
 
@@ -91,21 +142,85 @@ def design(prm) -> np.ndarray:
 
 @jit
 def law(t, y, xc, p, dxc, wk):
-    """u = -K z, z = (xs - xu, vs, xu - xr, vu, PL, Av), mA."""
+    """u = -K z, z = (xs - xu, vs, xu - xr, vu, PL, Av), mA.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI); vr is not measured (NaN).
+    xc : ndarray, shape (0,)
+        The controller's states (none).
+    p : ndarray
+        The parameter vector (:func:`parameter_pack`): K at ``p[LIN_K:LIN_K + 6]``.
+    dxc : ndarray, shape (0,)
+        Their derivatives (none to write).
+    wk : ndarray
+        Scratch (unused).
+
+    Returns
+    -------
+    float
+        The valve current u, mA.
+    """
     return -(p[LIN_K] * (y[0] - y[2]) + p[LIN_K + 1] * y[1] + p[LIN_K + 2] * (y[2] - y[6])
              + p[LIN_K + 3] * y[3] + p[LIN_K + 4] * y[4] + p[LIN_K + 5] * y[5])
 
 
 @jit
 def signals(t, y, xc, dxc, p, wk, out):
+    """The LQR has no signals of its own: writes nothing.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI).
+    xc : ndarray, shape (0,)
+        The controller's states (none).
+    dxc : ndarray, shape (0,)
+        Their derivatives (none).
+    p : ndarray
+        The parameter vector.
+    wk : ndarray
+        Scratch.
+    out : ndarray, shape (0,)
+        The controller's signals (none).
+    """
     return None
 
 
 def initial_state(prm) -> np.ndarray:
+    """The controller's states at rest: it has none.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (0,)
+        An empty state.
+    """
     return np.zeros(0)
 
 
 def state_scale(prm) -> np.ndarray:
+    """Typical magnitudes of the controller's states: it has none.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (0,)
+        An empty scale.
+    """
     return np.zeros(0)
 
 
@@ -115,7 +230,24 @@ _DESIGNS: dict[Params, np.ndarray] = {}
 
 
 def parameter_pack(prm: Params) -> np.ndarray:
-    """The plant's vector with the LQR gain K of ``prm`` (designed once per parameter set)."""
+    """The plant's vector with the LQR gain K of ``prm`` (designed once per parameter set).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (:func:`design`).
+
+    Returns
+    -------
+    ndarray
+        The parameter vector (:func:`suspensionlab.model.layout.pack`) with K at
+        ``p[LIN_K:LIN_K + 6]``.
+
+    Raises
+    ------
+    ParameterError
+        No LQR design for these parameters (:func:`design`).
+    """
     p = pack(prm)
     if prm not in _DESIGNS:
         if len(_DESIGNS) > 256:

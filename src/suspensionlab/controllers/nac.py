@@ -47,7 +47,23 @@ MEASURES = ("xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr")
 
 @jit(inline="always")
 def scaled_state(y, xc, rh, p, X):
-    """X1..X9 of eq. 18 from the measurements y, the controller state and Rh."""
+    """X1..X9 of eq. 18 from the measurements y, the controller state and Rh.
+
+    X = (xs, vs, Ch PL, Cv Av, xf, xu, vu, XL, Rh / kappa_w) (eqs. 14, 18).
+
+    Parameters
+    ----------
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (m, m/s, m, m/s, Pa, m^2, m, m/s).
+    xc : ndarray, shape (18,)
+        The controller's states xf, XL (m), W2, W3, W4 (5 each), beta_hat.
+    rh : float
+        The signed road-holding ratio Rh = -F_Dt / W (eq. 11).
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    X : ndarray, shape (9,)
+        Written: the scaled state X1..X9.
+    """
     X[0] = y[0]
     X[1] = y[1]
     X[2] = p[CH] * y[4]
@@ -61,21 +77,59 @@ def scaled_state(y, xc, rh, p, X):
 
 @jit(inline="always")
 def clipped_beta(bh, p):
-    """beta_hat inside its projection bounds [beta_min, beta_max] (eq. 50)."""
+    """beta_hat inside its projection bounds [beta_min, beta_max] (eq. 50).
+
+    Parameters
+    ----------
+    bh : float
+        The estimate beta_hat of the input gain beta = Cv Ku / tau_v (eq. 20), 1/(mA s).
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+
+    Returns
+    -------
+    float
+        ``bh`` clipped to [beta_min, beta_max].
+    """
     return min(max(bh, p[BETA_MIN]), p[BETA_MAX])
 
 
 @jit
 def project(xc, p):
     """beta_hat back inside its bounds after a discrete update (the law of eq. 50 is projected
-    in continuous time; a sampled step can overshoot the bound by one step's worth)."""
+    in continuous time; a sampled step can overshoot the bound by one step's worth).
+
+    Parameters
+    ----------
+    xc : ndarray, shape (18,)
+        The controller's states; ``xc[BETA_HAT]`` is clipped in place.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    """
     xc[BETA_HAT] = clipped_beta(xc[BETA_HAT], p)
 
 
 @jit(inline="always")
 def controller_rates(xc, X, cl, h, p, dxc):
     """Rates of the controller's states: filter (15), landing tire (13), weight laws with
-    sigma-modification (35, 49) and the projected beta_hat law (50)."""
+    sigma-modification (35, 49) and the projected beta_hat law (50).
+
+    Parameters
+    ----------
+    xc : ndarray, shape (18,)
+        The controller's states xf, XL (m), W2, W3, W4 (5 each), beta_hat.
+    X : ndarray, shape (9,)
+        The scaled state X1..X9 (eq. 18).
+    cl : tuple of float
+        The control-law tuple of :func:`~suspensionlab.model.backstepping.control_law`:
+        u (mA), z1..z4, alpha1..alpha3, dalpha1_c..dalpha3_c, rho_f, dX5/dt.
+    h : ndarray, shape (5,)
+        The RBF basis h(zeta) (eq. 22).
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    dxc : ndarray, shape (18,)
+        Written: d xc / dt.
+    """
     u = cl[0]
     dxc[XF] = cl[12]
     dxc[XL] = landing_rate(xc[XL], X[8], p)
@@ -95,8 +149,29 @@ def controller_rates(xc, X, cl, h, p, dxc):
 
 @jit(inline="always")
 def evaluate(y, xc, p, wk):
-    """The control-law tuple of :func:`~suspensionlab.backstepping.control_law` and the
-    scaled state X at the measurements y; wk holds X, h(zeta) and the RBF gradients."""
+    """The control-law tuple of :func:`~suspensionlab.model.backstepping.control_law` and the
+    scaled state X at the measurements y; wk holds X, h(zeta) and the RBF gradients.
+
+    Parameters
+    ----------
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (m, m/s, m, m/s, Pa, m^2, m, m/s).
+    xc : ndarray, shape (18,)
+        The controller's states xf, XL (m), W2, W3, W4 (5 each), beta_hat.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    wk : ndarray, shape (N_WORK,)
+        Scratch: X (9), h(zeta) (5) and d log h / d X1..X3 (15) are written there.
+
+    Returns
+    -------
+    cl : tuple of float
+        u (mA, eq. 48), z1..z4, alpha1..alpha3, dalpha1_c..dalpha3_c, rho_f, dX5/dt.
+    X : ndarray, shape (9,)
+        The scaled state (eq. 18), a view of ``wk``.
+    h : ndarray, shape (5,)
+        h(zeta) (eq. 22), a view of ``wk``.
+    """
     X = wk[0:9]
     h = wk[9:14]
     g = wk[14:29]
@@ -108,7 +183,28 @@ def evaluate(y, xc, p, wk):
 
 @jit
 def law(t, y, xc, p, dxc, wk):
-    """u (mA) of eq. 48 and the controller's rates."""
+    """u (mA) of eq. 48 and the controller's rates.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused: the law is time-invariant).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (m, m/s, m, m/s, Pa, m^2, m, m/s).
+    xc : ndarray, shape (18,)
+        The controller's states xf, XL (m), W2, W3, W4 (5 each), beta_hat.
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    dxc : ndarray, shape (18,)
+        Written: d xc / dt (eqs. 13, 15, 35, 49, 50).
+    wk : ndarray, shape (N_WORK,)
+        Scratch (:func:`evaluate`).
+
+    Returns
+    -------
+    float
+        The valve current u, mA.
+    """
     cl, X, h = evaluate(y, xc, p, wk)
     controller_rates(xc, X, cl, h, p, dxc)
     return cl[0]
@@ -116,7 +212,26 @@ def law(t, y, xc, p, dxc, wk):
 
 @jit
 def signals(t, y, xc, dxc, p, wk, out):
-    """X9, vf, rho_f, z1..z4, alpha1..alpha3 and the weight norms, in SIGNAL_NAMES order."""
+    """X9, vf, rho_f, z1..z4, alpha1..alpha3 and the weight norms, in SIGNAL_NAMES order.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (m, m/s, m, m/s, Pa, m^2, m, m/s).
+    xc : ndarray, shape (18,)
+        The controller's states xf, XL (m), W2, W3, W4 (5 each), beta_hat.
+    dxc : ndarray, shape (18,)
+        d xc / dt as :func:`law` wrote it (vf = dxf/dt is read from it).
+    p : ndarray
+        The parameter vector (:mod:`suspensionlab.model.layout`).
+    wk : ndarray, shape (N_WORK,)
+        Scratch (:func:`evaluate`).
+    out : ndarray, shape (13,)
+        Written: X9 (eq. 14), vf (m/s), rho_f (1/s, eq. 15; 0 for the ANNC), z1..z4,
+        alpha1..alpha3 and the norms of W2, W3, W4.
+    """
     cl, X, h = evaluate(y, xc, p, wk)
     out[0] = X[8]
     out[1] = dxc[XF]
@@ -131,7 +246,18 @@ def signals(t, y, xc, dxc, p, wk, out):
 
 
 def initial_state(beta_hat0: float) -> np.ndarray:
-    """Filter and landing tire at rest, zero weights, beta_hat at its initial estimate."""
+    """Filter and landing tire at rest, zero weights, beta_hat at its initial estimate.
+
+    Parameters
+    ----------
+    beta_hat0 : float
+        The initial estimate beta_hat(0) of beta = Cv Ku / tau_v (eq. 20), 1/(mA s).
+
+    Returns
+    -------
+    ndarray, shape (18,)
+        The controller's states xf, XL, W2, W3, W4, beta_hat.
+    """
     xc = np.zeros(N_STATES)
     xc[BETA_HAT] = beta_hat0
     return xc
@@ -148,13 +274,36 @@ LAW = Law("nac", MEASURES, law, signals, N_WORK, project)
 
 
 def start(prm: Params) -> np.ndarray:
-    """The controller states at rest: beta_hat mid-range (assumed)."""
+    """The controller states at rest: beta_hat mid-range (assumed).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters; beta_hat(0) = (beta_min + beta_max) / 2 of
+        :attr:`~suspensionlab.model.params.Params.beta_bounds`.
+
+    Returns
+    -------
+    ndarray, shape (18,)
+        The controller's states (:func:`initial_state`).
+    """
     lo, hi = prm.beta_bounds
     return initial_state(0.5 * (lo + hi))
 
 
 def scale(prm: Params) -> np.ndarray:
-    """Typical magnitudes of the controller states (tolerances, divergence limits)."""
+    """Typical magnitudes of the controller states (tolerances, divergence limits).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (beta_max sets the scale of beta_hat).
+
+    Returns
+    -------
+    ndarray, shape (18,)
+        0.01 m for xf, 1e-3 for XL (m) and the weights, 1e-3 beta_max for beta_hat.
+    """
     s = np.full(N_STATES, 1e-3)
     s[XF] = 0.01
     s[BETA_HAT] = 1e-3 * prm.beta_bounds[1]

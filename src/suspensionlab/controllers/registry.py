@@ -20,7 +20,8 @@ The law's calling convention (docs/controllers.md has a worked example)::
   m^2); those the controller does not declare in ``measures`` are NaN;
 - ``xc``: the controller's own states (read only), ``dxc``: their derivatives (write all);
 - ``p``: the parameter vector: the plant's entries (:mod:`suspensionlab.model.layout`) and
-  the controller's own gains at ``p[Gains.index(name)]``;
+  the controller's own gains at ``p[MyGains.index(name)]`` (``MyGains`` its
+  :class:`~suspensionlab.model.gains.GainSet`);
 - ``wk``: scratch of ``n_work`` floats (the hot path allocates nothing).
 """
 
@@ -195,7 +196,18 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
 
 
 def unregister(name: str) -> None:
-    """Remove a controller registered outside the package (built-ins stay)."""
+    """Remove a controller registered outside the package (built-ins stay).
+
+    Parameters
+    ----------
+    name : str
+        The controller's name, as registered.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is a built-in controller, or no controller is registered under it.
+    """
     if name in _BUILTIN:
         raise ValueError(f"{name!r} is a built-in controller and cannot be removed")
     if name not in _REGISTRY:
@@ -226,6 +238,16 @@ def load_module(target: str) -> ModuleType:
     """Import ``target`` for the controllers it registers: a module name (``my_controllers``,
     found on ``sys.path`` and in the current folder) or the path of a ``.py`` file, whose
     folder is then put on ``sys.path`` so that worker processes import it by name too.
+
+    Parameters
+    ----------
+    target : str
+        A module name (e.g. ``"my_controllers"``) or the path of a ``.py`` file.
+
+    Returns
+    -------
+    module
+        The imported module.
 
     Raises
     ------
@@ -259,7 +281,32 @@ def names() -> tuple[str, ...]:
 
 def get(name: str) -> Controller:
     """The registered controller ``name`` (case-insensitive); a clear error for an unknown
-    one."""
+    one.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name (``"nac"``, ``"skyhook"``, ...); plugins are loaded on the
+        first look-up of a name not registered yet.
+
+    Returns
+    -------
+    Controller
+        The registered controller.
+
+    Raises
+    ------
+    TypeError
+        ``name`` is not a string.
+    ValueError
+        No controller is registered under ``name`` (the message suggests close names).
+
+    Examples
+    --------
+    >>> from suspensionlab.controllers import get
+    >>> get("Skyhook").measures
+    ('vs', 'vu', 'PL', 'Av')
+    """
     if not isinstance(name, str):
         raise TypeError(f"controller name must be a string (got {type(name).__name__})")
     key = name.lower()
@@ -273,7 +320,18 @@ def get(name: str) -> Controller:
 
 
 def is_builtin(name: str) -> bool:
-    """Whether ``name`` is one of the package's own controllers."""
+    """Whether ``name`` is one of the package's own controllers.
+
+    Parameters
+    ----------
+    name : str
+        A controller's name (exact, lower case).
+
+    Returns
+    -------
+    bool
+        True for a built-in controller (registered with ``builtin=True``).
+    """
     return name in _BUILTIN
 
 
@@ -306,7 +364,14 @@ def snapshot() -> tuple[Controller, ...]:
 
 
 def restore(controllers: tuple[Controller, ...]) -> None:
-    """Register in this process the controllers of a :func:`snapshot` that it lacks."""
+    """Register in this process the controllers of a :func:`snapshot` that it lacks.
+
+    Parameters
+    ----------
+    controllers : tuple of Controller
+        What :func:`snapshot` returned in the parent process; a controller already registered
+        here (the same object) is left as it is, any other replaces the one of its name.
+    """
     for c in controllers:
         if _REGISTRY.get(c.name) is not c:
             register(c, replace=True)
@@ -314,7 +379,22 @@ def restore(controllers: tuple[Controller, ...]) -> None:
 
 def run_registered(controllers: tuple[Controller, ...], fn: Callable[..., Any],
                    *args: Any) -> Any:
-    """``fn(*args)`` after :func:`restore` of ``controllers``: what a worker process runs."""
+    """``fn(*args)`` after :func:`restore` of ``controllers``: what a worker process runs.
+
+    Parameters
+    ----------
+    controllers : tuple of Controller
+        The parent's :func:`snapshot`.
+    fn : callable
+        The work to run (picklable: a module-level function or a partial of one).
+    *args
+        Its arguments.
+
+    Returns
+    -------
+    object
+        What ``fn(*args)`` returns.
+    """
     restore(controllers)
     return fn(*args)
 

@@ -64,13 +64,54 @@ MEASURES = ("vs", "vu", "PL", "Av")
 
 @jit
 def force_reference(vs, vu, p):
-    """F_ref = -c_sky vs + c_gnd vu, N."""
+    """F_ref = -c_sky vs + c_gnd vu, N (the force reference on the sprung mass).
+
+    Parameters
+    ----------
+    vs : float
+        Sprung-mass (body) velocity, m/s.
+    vu : float
+        Unsprung-mass (wheel) velocity, m/s.
+    p : ndarray
+        The parameter vector (:func:`parameter_pack`: the plant's entries and the gains
+        c_sky, c_gnd, k_p, k_a, Ku_nom).
+
+    Returns
+    -------
+    float
+        F_ref, N.
+    """
     return -p[C_SKY] * vs + p[C_GND] * vu
 
 
 @jit
 def track_force(f_ref, vs, vu, pl, av, p):
-    """Valve current (mA) that makes Ap PL track f_ref (Alleyne-Hedrick, see module doc)."""
+    """Valve current (mA) that makes Ap PL track f_ref (Alleyne-Hedrick, see module doc).
+
+    The desired flow from the pressure equation (9), the spool area from the orifice (9)
+    inverted, the current from the valve (10).
+
+    Parameters
+    ----------
+    f_ref : float
+        The force reference, N.
+    vs : float
+        Body velocity, m/s.
+    vu : float
+        Wheel velocity, m/s.
+    pl : float
+        Load pressure PL, Pa.
+    av : float
+        Spool area Av, m^2.
+    p : ndarray
+        The parameter vector (:func:`parameter_pack`: the plant's entries and the gains
+        c_sky, c_gnd, k_p, k_a, Ku_nom).
+
+    Returns
+    -------
+    float
+        The valve current u, mA.
+    """
     e_p = pl - f_ref / p[AP]
     q_d = p[AP] * (vs - vu) + p[CTP] * pl - p[VT] / (2.0 * p[BETA_E]) * p[K_P] * e_p
     s = 1.0 if q_d >= 0.0 else -1.0
@@ -81,22 +122,89 @@ def track_force(f_ref, vs, vu, pl, av, p):
 
 @jit
 def law(t, y, xc, p, dxc, wk):
-    """u (mA): the force reference tracked through PL."""
+    """u (mA): the force reference tracked through PL.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI); vs, vu, PL, Av are read, the
+        others are NaN.
+    xc : ndarray, shape (0,)
+        The controller's states (none).
+    p : ndarray
+        The parameter vector (:func:`parameter_pack`: the plant's entries and the gains
+        c_sky, c_gnd, k_p, k_a, Ku_nom).
+    dxc : ndarray, shape (0,)
+        Their derivatives (none to write).
+    wk : ndarray
+        Scratch (unused).
+
+    Returns
+    -------
+    float
+        The valve current u, mA.
+    """
     return track_force(force_reference(y[1], y[3], p), y[1], y[3], y[4], y[5], p)
 
 
 @jit
 def signals(t, y, xc, dxc, p, wk, out):
-    """F_ref and the actuator's pressure force Ap PL, N."""
+    """F_ref and the actuator's pressure force Ap PL, N.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (unused).
+    y : ndarray, shape (8,)
+        The measurements xs, vs, xu, vu, PL, Av, xr, vr (SI); vs, vu, PL, Av are read, the
+        others are NaN.
+    xc : ndarray, shape (0,)
+        The controller's states (none).
+    dxc : ndarray, shape (0,)
+        Their derivatives (none).
+    p : ndarray
+        The parameter vector (:func:`parameter_pack`: the plant's entries and the gains
+        c_sky, c_gnd, k_p, k_a, Ku_nom).
+    wk : ndarray
+        Scratch (unused).
+    out : ndarray, shape (2,)
+        Written: F_ref and Ap PL, N.
+    """
     out[0] = force_reference(y[1], y[3], p)
     out[1] = p[AP] * y[4]
 
 
 def initial_state(prm) -> np.ndarray:
+    """The controller's states at rest: it has none.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (0,)
+        An empty state.
+    """
     return np.zeros(0)
 
 
 def state_scale(prm) -> np.ndarray:
+    """Typical magnitudes of the controller's states: it has none.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (unused).
+
+    Returns
+    -------
+    ndarray, shape (0,)
+        An empty scale.
+    """
     return np.zeros(0)
 
 
@@ -111,7 +219,19 @@ LAW = Law("skyhook", MEASURES, law, signals, N_WORK)
 
 
 def parameter_pack(prm: Params) -> np.ndarray:
-    """The plant's vector with the skyhook gains (Params fields c_sky, c_gnd, k_p, k_a)."""
+    """The plant's vector with the skyhook gains (Params fields c_sky, c_gnd, k_p, k_a).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters: c_sky, c_gnd (N s/m), k_p (1/s), k_a (1/s) and the valve-gain range
+        Ku_min..Ku_max, whose mean is the nominal gain Ku_nom.
+
+    Returns
+    -------
+    ndarray
+        The parameter vector (:func:`suspensionlab.model.layout.pack`) with those entries.
+    """
     p = pack(prm)
     p[C_SKY], p[C_GND], p[K_P], p[K_A] = prm.c_sky, prm.c_gnd, prm.k_p, prm.k_a
     p[KU_NOM] = 0.5 * (prm.Ku_min + prm.Ku_max)

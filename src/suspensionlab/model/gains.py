@@ -88,7 +88,34 @@ class GainSet(BaseModel):
 
     @classmethod
     def index(cls, name: str) -> int:
-        """The index of gain ``name`` in the parameter vector ``p`` the law receives."""
+        """The index of gain ``name`` in the parameter vector ``p`` the law receives.
+
+        Parameters
+        ----------
+        name : str
+            A gain of this set (its field name).
+
+        Returns
+        -------
+        int
+            ``GAINS`` + the gain's position in :meth:`names`.
+
+        Raises
+        ------
+        GainError
+            The set has no gain ``name``.
+
+        Examples
+        --------
+        >>> from suspensionlab.model.gains import GAINS, GainSet, gain
+        >>> class PressureSkyhookGains(GainSet):
+        ...     k_p: float = gain(2e-4, "mA/Pa", 0.0, 1.0, "pressure-error gain")
+        ...     c: float = gain(2500.0, "N s/m", 0.0, 1e5, "skyhook damping")
+        >>> PressureSkyhookGains.index("c") - GAINS
+        1
+        >>> PressureSkyhookGains.unit("k_p"), PressureSkyhookGains.bounds("k_p")
+        ('mA/Pa', (0.0, 1.0))
+        """
         try:
             return GAINS + cls.names().index(name)
         except ValueError:
@@ -98,12 +125,35 @@ class GainSet(BaseModel):
 
     @classmethod
     def unit(cls, name: str) -> str:
-        """The unit of gain ``name``."""
+        """The unit of gain ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A gain of this set (its field name).
+
+        Returns
+        -------
+        str
+            The unit given to :func:`gain` (SI; valve current in mA), e.g. ``"mA/Pa"``.
+        """
         return (cls.model_fields[name].json_schema_extra or {}).get("unit", "")
 
     @classmethod
     def bounds(cls, name: str) -> tuple[float, float]:
-        """The allowed range [low, high] of gain ``name``."""
+        """The allowed range [low, high] of gain ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A gain of this set (its field name).
+
+        Returns
+        -------
+        low, high : float
+            The range, both ends included, in the gain's unit (-inf, inf where a field
+            declares no bound).
+        """
         lo, hi = -math.inf, math.inf
         for m in cls.model_fields[name].metadata:
             lo = getattr(m, "ge", None) if getattr(m, "ge", None) is not None else lo

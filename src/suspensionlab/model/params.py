@@ -427,6 +427,17 @@ allowed range [1, 100000] (got -1.0)
         """The value of parameter ``name``: a field, or a registered controller's gain (bare
         or ``controller.gain``: its override here, else its default).
 
+        Parameters
+        ----------
+        name : str
+            A field of :class:`Params` (e.g. ``"kappa_Rh"``), or a gain as ``"k_p"`` (the one
+            registered controller that has it) or ``"pressure_skyhook.k_p"``.
+
+        Returns
+        -------
+        object
+            The value, in the unit :class:`Params` or the gain set lists.
+
         Raises
         ------
         ParameterError

@@ -211,6 +211,19 @@ def jit(func: Callable | None = None, **kwargs: Any):
     NumPy's error model: a float division by zero gives inf or NaN, which the integrators
     report as a non-finite state with its time, instead of Python's check on every division
     (10-20 % of a closed-loop right-hand side, measured; results are otherwise identical).
+
+    Parameters
+    ----------
+    func : callable, optional
+        The function to compile; without it (``@jit(inline="always")``), a decorator.
+    **kwargs
+        Options of ``numba.njit`` (``cache=False`` compiles without the on-disk cache;
+        ``error_model`` defaults to ``"numpy"``).
+
+    Returns
+    -------
+    numba dispatcher or callable
+        The compiled function, or the decorator that compiles one.
     """
     kwargs = {"error_model": "numpy", **kwargs}
     cache = kwargs.pop("cache", True)
@@ -274,7 +287,18 @@ def _global_names(code: types.CodeType) -> list[str]:
 def code_digest(*objs: Any) -> str:
     """A short hash of the code ``objs`` compile to (functions and dispatchers followed through
     the globals they read; constants by value). Two calls agree if and only if the compiled
-    code would be the same, up to hash collisions and objects hashed by type name."""
+    code would be the same, up to hash collisions and objects hashed by type name.
+
+    Parameters
+    ----------
+    *objs
+        Functions, dispatchers, arrays and constants.
+
+    Returns
+    -------
+    str
+        12 hexadecimal digits of a SHA-256.
+    """
     h = hashlib.sha256()
     seen: set[int] = set()
     for o in objs:
@@ -295,6 +319,26 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     name therefore ends with :func:`code_digest` of the bindings: a changed law (a user's,
     from a file outside the package) or a changed gain layout is never served from a stale
     compile.
+
+    Parameters
+    ----------
+    template : function
+        The plain-Python template (its global names are looked up in its module).
+    name : str
+        The compiled copy's name (the digest of the bindings is appended).
+    parallel : bool
+        Compile with ``parallel=True``.
+    cache : bool
+        Use the on-disk cache.
+    inline : bool
+        Compile with ``inline="always"`` (a step of an integrator).
+    **bindings
+        Global name = object (a dispatcher, an array, a constant) bound in the copy.
+
+    Returns
+    -------
+    numba dispatcher
+        The compiled copy.
     """
     g = dict(template.__globals__)
     g.update(bindings)
@@ -314,7 +358,18 @@ _PURE: dict[int, Callable] = {}
 
 
 def pure(fn: Callable) -> Callable:
-    """Plain-Python copy of a compiled function whose compiled callees are plain Python too."""
+    """Plain-Python copy of a compiled function whose compiled callees are plain Python too.
+
+    Parameters
+    ----------
+    fn : numba dispatcher or function
+        The compiled function (or its Python function).
+
+    Returns
+    -------
+    function
+        The plain-Python copy (one per ``fn``, cached).
+    """
     key = id(fn)
     if key in _PURE:
         return _PURE[key]

@@ -26,7 +26,35 @@ PLANT_STATES = ("xs", "vs", "xu", "vu", "PL", "Av")
 @dataclass(frozen=True)
 class System:
     """A closed loop (or the passive suspension): its compiled right-hand side and how to
-    start it."""
+    start it.
+
+    Attributes
+    ----------
+    name : str
+        ``"passive"`` or the controller's name.
+    description : str
+        One line for tables and ``--help``.
+    state_names : tuple of str
+        The states: the plant's xs, vs, xu, vu, PL, Av (the passive suspension: xs, vs, xu,
+        vu), then the controller's.
+    output_names : tuple of str
+        The outputs: :data:`~suspensionlab.controllers.base.BASE_OUTPUTS`, then the
+        controller's signals.
+    compiled : Compiled
+        The compiled right-hand side and outputs the integrators run.
+    pack : callable(Params) -> ndarray
+        The parameter vector of a run (with the values the controller fixes).
+    initial_state : callable(Params) -> ndarray
+        The state at rest.
+    state_scale : callable(Params) -> ndarray
+        Typical magnitude of each state (SI), for tolerances and divergence limits.
+    is_controller : bool
+        False for the passive suspension.
+    n_work : int
+        Floats of scratch the right-hand side needs.
+    controller : Controller or None
+        The controller that closes the loop (None: passive).
+    """
 
     name: str
     description: str
@@ -46,11 +74,33 @@ class System:
 
     def effective(self, prm: Params) -> Params:
         """The parameters the run uses: ``prm`` with the values the controller fixes (an
-        ablation such as ``nac_nolanding`` fixes kappa_Rh = 0)."""
+        ablation such as ``nac_nolanding`` fixes kappa_Rh = 0).
+
+        Parameters
+        ----------
+        prm : Params
+            The parameters asked for.
+
+        Returns
+        -------
+        Params
+            :func:`effective_params` of this system's controller.
+        """
         return effective_params(self.controller, prm)
 
     def check_overrides(self, names) -> None:
-        """Refuse an override of a value the controller fixes."""
+        """Refuse an override of a value the controller fixes.
+
+        Parameters
+        ----------
+        names : iterable of str
+            The names of the parameters the caller overrides.
+
+        Raises
+        ------
+        ParameterError
+            One of them is a value the controller fixes.
+        """
         fixed = self.controller.fixed if self.controller else {}
         bad = sorted(set(names) & set(fixed))
         if bad:
@@ -60,7 +110,25 @@ class System:
 
     def tolerances(self, prm: Params, rtol: float, atol_scale: float | None = None):
         """(atol, xlim) per state: atol = atol_scale (default rtol) x the state's scale; a
-        state beyond xlim (1e6 x its scale; 1e9 for adaptive states) has diverged."""
+        state beyond xlim (1e6 x its scale; 1e9 for adaptive states) has diverged.
+
+        Parameters
+        ----------
+        prm : Params
+            The parameters (the state scales depend on them).
+        rtol : float
+            The integrator's relative tolerance.
+        atol_scale : float, optional
+            The absolute tolerance in units of each state's scale (default ``rtol``).
+
+        Returns
+        -------
+        atol : ndarray
+            Absolute tolerance per state, in the state's unit.
+        xlim : ndarray
+            Divergence limit per state, in the state's unit: 1e6 x its scale for the first
+            eight states, 1e9 x for the others.
+        """
         scale = self.state_scale(prm)
         atol = (rtol if atol_scale is None else atol_scale) * scale
         xlim = 1e6 * scale * np.where(np.arange(scale.size) < 8, 1.0, 1e3)
@@ -68,7 +136,18 @@ class System:
 
 
 def plant_scale(prm: Params) -> np.ndarray:
-    """Typical magnitude of each plant state (SI), for tolerances and divergence limits."""
+    """Typical magnitude of each plant state (SI), for tolerances and divergence limits.
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters (the supply pressure Ps sets the scale of PL).
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        0.01 m, 0.1 m/s, 0.01 m, 0.1 m/s, 1e-3 Ps (Pa), 1e-7 m^2 for xs, vs, xu, vu, PL, Av.
+    """
     return np.array([0.01, 0.1, 0.01, 0.1, 1e-3 * prm.Ps, 1e-7])
 
 
@@ -82,7 +161,20 @@ def _passive_system() -> System:
 
 def effective_params(ctrl: Controller | None, prm: Params) -> Params:
     """``prm`` with the values controller ``ctrl`` fixes (an ablation such as
-    ``nac_nolanding`` fixes kappa_Rh = 0); ``prm`` itself when it fixes none or they hold."""
+    ``nac_nolanding`` fixes kappa_Rh = 0); ``prm`` itself when it fixes none or they hold.
+
+    Parameters
+    ----------
+    ctrl : Controller or None
+        The controller (None: the passive suspension, which fixes nothing).
+    prm : Params
+        The parameters asked for.
+
+    Returns
+    -------
+    Params
+        The parameters the run uses.
+    """
     fixed = ctrl.fixed if ctrl else {}
     if not fixed or all(getattr(prm, k) == v for k, v in fixed.items()):
         return prm
@@ -105,7 +197,19 @@ def _compiled(ctrl: Controller) -> Compiled:
 
 
 def controlled_system(ctrl: Controller) -> System:
-    """The electrohydraulic plant (eqs. 1-10) closed by ``ctrl``."""
+    """The electrohydraulic plant (eqs. 1-10) closed by ``ctrl``.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        A registered controller.
+
+    Returns
+    -------
+    System
+        The closed loop: the six plant states, then the controller's; one compiled loop per
+        law.
+    """
 
     return System(
         ctrl.name, ctrl.description, PLANT_STATES + ctrl.state_names,
@@ -127,7 +231,33 @@ def system_names() -> tuple[str, ...]:
 
 def get_system(name: str) -> System:
     """The system ``name`` (case-insensitive), read from the controller registry when called;
-    a clear error for an unknown one."""
+    a clear error for an unknown one.
+
+    Parameters
+    ----------
+    name : str
+        ``"passive"`` or a registered controller's name.
+
+    Returns
+    -------
+    System
+        The system (built once per controller).
+
+    Raises
+    ------
+    TypeError
+        ``name`` is not a string.
+    ValueError
+        No such system (the message suggests close names).
+
+    Examples
+    --------
+    >>> from suspensionlab.sim.systems import get_system
+    >>> get_system("passive").state_names
+    ('xs', 'vs', 'xu', 'vu')
+    >>> get_system("lqr").state_names
+    ('xs', 'vs', 'xu', 'vu', 'PL', 'Av')
+    """
     if not isinstance(name, str):
         raise TypeError(f"system must be a string naming one of {', '.join(system_names())} "
                         f"(got {type(name).__name__})")
