@@ -1,4 +1,6 @@
-"""A controller defined outside the package: the pressure-loop skyhook.
+"""
+A controller defined outside the package: the pressure-loop skyhook
+===================================================================
 
 The skyhook force F_ref = -c vs (Karnopp, Crosby, Harwood, J. Eng. Ind. 96(2):619-626, 1974)
 is made by closing a proportional loop on the load pressure PL (eq. 9's state), the simplest

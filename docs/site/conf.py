@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import inspect
 import os
 import pkgutil
 import re
@@ -134,7 +135,11 @@ def _defined_and_imported(module) -> tuple[set[str], dict[str, str]]:
 
 
 def _canonical(module, name: str) -> str | None:
-    """Where the object ``module.name`` is documented: the module that defines it."""
+    """Where the object ``module.name`` is documented: the module that defines it (a
+    submodule a face re-exports is documented as itself)."""
+    obj = getattr(module, name, None)
+    if inspect.ismodule(obj):
+        return obj.__name__
     own, imported = _defined_and_imported(module)
     if name in own:
         return f"{module.__name__}.{name}"

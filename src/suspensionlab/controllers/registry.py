@@ -157,6 +157,10 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
         if law is None or not hasattr(law, "py_func"):
             raise TypeError(f"{name}: law must be a compiled function (numba.njit), got "
                             f"{shown(law)}")
+        for what, fn in (("signal_law", signal_law), ("project", project)):
+            if fn is not None and not hasattr(fn, "py_func"):
+                raise TypeError(f"{name}: {what} must be a compiled function (numba.njit), "
+                                f"got {shown(fn)}")
         if signals and signal_law is None:
             raise ValueError(f"{name}: signals {signals} need a signal_law that writes them")
         n_states = len(states)

@@ -137,6 +137,7 @@ class GainSet(BaseModel):
         str
             The unit given to :func:`gain` (SI; valve current in mA), e.g. ``"mA/Pa"``.
         """
+        cls.index(name)  # GainError naming the set's gains for an unknown one
         return (cls.model_fields[name].json_schema_extra or {}).get("unit", "")
 
     @classmethod
@@ -154,6 +155,7 @@ class GainSet(BaseModel):
             The range, both ends included, in the gain's unit (-inf, inf where a field
             declares no bound).
         """
+        cls.index(name)
         lo, hi = -math.inf, math.inf
         for m in cls.model_fields[name].metadata:
             lo = getattr(m, "ge", None) if getattr(m, "ge", None) is not None else lo
