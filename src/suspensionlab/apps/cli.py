@@ -594,3 +594,7 @@ def tune(spec: Path = typer.Argument(..., metavar="SPEC", help="tuning spec (TOM
 
 def main() -> None:  # pragma: no cover
     app()
+
+
+if __name__ == "__main__":  # python -m suspensionlab.apps.cli (and the old suspensionlab.cli)
+    main()

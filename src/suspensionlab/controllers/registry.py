@@ -27,24 +27,26 @@ The law's calling convention (docs/controllers.md has a worked example)::
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.metadata
 import os
 import sys
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import cloudpickle
 import numpy as np
 
 from ..infra.checks import did_you_mean, shown
 from ..model.gains import GainError, GainSet, declare, withdraw
 from ..model.layout import pack as plant_pack
 from ..model.params import Params
-from .base import MEASURABLE, Controller, Law, no_projection, no_signals
+from .base import BASE_OUTPUTS, MEASURABLE, Controller, Law, no_projection, no_signals
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "ENTRY_POINT_GROUP",
            "snapshot", "restore", "run_registered", "is_builtin", "load_module"]
@@ -177,9 +179,20 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
     bad = [m for m in ctrl.measures if m not in MEASURABLE]
     if bad:
         raise ValueError(f"{name}: cannot measure {bad}; choose from {MEASURABLE}")
+    own = ctrl.state_names + ctrl.signal_names
+    taken = sorted({n for n in own if n in MEASURABLE or n in BASE_OUTPUTS}
+                   | {n for n in own if own.count(n) > 1})
+    if taken:  # a result's columns are looked up by name: a clash would read the wrong one
+        raise ValueError(f"{name}: state or signal names {taken} are taken (by the plant's "
+                         f"states and outputs {MEASURABLE + BASE_OUTPUTS}, or twice); rename "
+                         "them")
     if name in _REGISTRY and not replace and _REGISTRY[name] is not ctrl:
         raise ValueError(f"a controller {name!r} is registered already; pass replace=True "
                          "to replace it")
+    if name in _BUILTIN and not builtin and _REGISTRY[name] is not ctrl:
+        warnings.warn(f"suspensionlab: the built-in controller {name!r} is replaced by "
+                      f"{ctrl.description!r} (register(..., replace=True))", RuntimeWarning,
+                      stacklevel=2)
     if ctrl.gains is not None:
         clash = sorted(set(ctrl.gains.model_fields) & set(Params.model_fields))
         if clash:
@@ -231,7 +244,7 @@ def _load_plugins() -> None:
             if callable(obj) and not isinstance(obj, Controller):
                 obj = obj()
             if isinstance(obj, Controller):
-                register(obj, replace=True)
+                register(obj)  # a name already taken is refused, never silently replaced
         except Exception as exc:  # a broken plugin is named, not fatal to the others
             warnings.warn(f"suspensionlab: controller plugin {ep.name!r} ({ep.value}) "
                           f"failed to load: {type(exc).__name__}: {exc}", RuntimeWarning,
@@ -314,8 +327,7 @@ def get(name: str) -> Controller:
     if not isinstance(name, str):
         raise TypeError(f"controller name must be a string (got {type(name).__name__})")
     key = name.lower()
-    if key not in _REGISTRY:
-        _load_plugins()
+    _load_plugins()  # on the first look-up of any name: the same registry whatever is asked
     try:
         return _REGISTRY[key]
     except KeyError:
@@ -361,33 +373,72 @@ class _Registered(Mapping[str, Controller]):
 CONTROLLERS: Mapping[str, Controller] = _Registered()
 
 
-def snapshot() -> tuple[Controller, ...]:
-    """The controllers registered outside the package, for work sent to other processes."""
-    _load_plugins()
-    return tuple(c for n, c in _REGISTRY.items() if n not in _BUILTIN)
+def snapshot(names: Iterable[str] | None = None) -> bytes:
+    """The controllers registered outside the package, pickled for work sent to other
+    processes (a pool started with spawn or forkserver, a Dask cluster).
 
-
-def restore(controllers: tuple[Controller, ...]) -> None:
-    """Register in this process the controllers of a :func:`snapshot` that it lacks.
+    cloudpickle carries a law and a GainSet defined in ``__main__`` or a notebook by value;
+    those of an importable module travel by reference (the worker imports the module).
 
     Parameters
     ----------
-    controllers : tuple of Controller
-        What :func:`snapshot` returned in the parent process; a controller already registered
-        here (the same object) is left as it is, any other replaces the one of its name.
+    names : iterable of str, optional
+        The systems the work runs: only their controllers travel (default: every controller
+        registered outside the package).
+
+    Returns
+    -------
+    bytes
+        For :func:`restore` / :func:`run_registered` in the worker.
+
+    Raises
+    ------
+    ValueError
+        A controller that cannot be pickled, named with the cause.
     """
-    for c in controllers:
+    _load_plugins()
+    wanted = None if names is None else {n.lower() for n in names}
+    out = []
+    for n, c in _REGISTRY.items():
+        if n in _BUILTIN or (wanted is not None and n not in wanted):
+            continue
+        try:
+            out.append(cloudpickle.dumps(c))
+        except Exception as exc:
+            raise ValueError(f"controller {n!r} cannot be sent to a worker process "
+                             f"({type(exc).__name__}: {exc}); define its law, gains and "
+                             "functions at the top level of a module, or use workers=1") from None
+    return cloudpickle.dumps(out)
+
+
+_RESTORED: dict[bytes, bool] = {}
+
+
+def restore(blob: bytes) -> None:
+    """Register in this process the controllers of a :func:`snapshot` (once per snapshot: a
+    worker that runs many jobs of one study registers them once).
+
+    Parameters
+    ----------
+    blob : bytes
+        What :func:`snapshot` returned in the parent process.
+    """
+    key = hashlib.sha256(blob).digest()
+    if key in _RESTORED:
+        return
+    for one in cloudpickle.loads(blob):
+        c = cloudpickle.loads(one)
         if _REGISTRY.get(c.name) is not c:
             register(c, replace=True)
+    _RESTORED[key] = True
 
 
-def run_registered(controllers: tuple[Controller, ...], fn: Callable[..., Any],
-                   *args: Any) -> Any:
-    """``fn(*args)`` after :func:`restore` of ``controllers``: what a worker process runs.
+def run_registered(blob: bytes, fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` after :func:`restore` of ``blob``: what a worker process runs.
 
     Parameters
     ----------
-    controllers : tuple of Controller
+    blob : bytes
         The parent's :func:`snapshot`.
     fn : callable
         The work to run (picklable: a module-level function or a partial of one).
@@ -399,6 +450,6 @@ def run_registered(controllers: tuple[Controller, ...], fn: Callable[..., Any],
     object
         What ``fn(*args)`` returns.
     """
-    restore(controllers)
+    restore(blob)
     return fn(*args)
 

@@ -20,8 +20,8 @@ from ..hardware import estimator as _est
 from ..hardware.ecu import kalman_correct, kalman_predict, quantise, valve_model
 from ..model.layout import AP
 from ..model.plant import N_PLANT
-from ..presets import resolve_params
 from ..scoring.scores import scores
+from ..sim.checks import run_params
 from ..sim.sampled import controller_stepper
 from ..sim.systems import get_system
 from .quarter import QuarterCarEnv
@@ -46,7 +46,7 @@ class ControllerPolicy:
             raise ValueError(f"{system!r} has no controller to act with")
         self.name = sysm.name
         self.env = env
-        self.design = sysm.effective(env.params if params is None else resolve_params(params))
+        self.design = run_params(sysm, env.params if params is None else params)
         self.law = sysm.controller.law
         self._step = controller_stepper(self.law)
         self._p = sysm.pack(self.design)

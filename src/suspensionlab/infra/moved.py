@@ -62,18 +62,41 @@ MOVED: dict[str, str] = {
 class _Alias(importlib.abc.Loader):
     def __init__(self, new: str) -> None:
         self.new = new
+        self.spec: importlib.machinery.ModuleSpec | None = None
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        # stacklevel 2 is the importing line: the warning machinery skips importlib's frames
         warnings.warn(f"{spec.name} moved to {self.new}; the old path goes in the next "
-                      "release", DeprecationWarning, stacklevel=3)
-        module = importlib.import_module(self.new)
-        self.spec = module.__spec__
-        return module
+                      "release", DeprecationWarning, stacklevel=2)
+        target = importlib.import_module(self.new)
+        if spec.submodule_search_locations is None:
+            self.spec = target.__spec__
+            return target
+        # an old package: a stub of its own, whose children are aliases too, so that the
+        # import system's setattr(parent, child) never lands on the new package
+        stub = ModuleType(spec.name, target.__doc__)
+        stub.__path__ = []
+
+        def __getattr__(name: str):
+            try:
+                return importlib.import_module(f"{spec.name}.{name}")
+            except ModuleNotFoundError:
+                return getattr(target, name)
+
+        stub.__getattr__ = __getattr__  # type: ignore[method-assign]
+        return stub
 
     def exec_module(self, module: ModuleType) -> None:
         """Nothing to run: the module was imported at its new place. The import system has
         just set its ``__spec__`` to the old name's; it keeps its own."""
-        module.__spec__ = self.spec
+        if self.spec is not None:
+            module.__spec__ = self.spec
+
+    def get_code(self, fullname: str):
+        """For ``python -m OLD.PATH``: run the new module as ``__main__`` (its relative
+        imports need its own package)."""
+        return compile(f"import runpy\nrunpy.run_module({self.new!r}, run_name='__main__', "
+                       "alter_sys=True)\n", f"<{fullname} moved to {self.new}>", "exec")
 
 
 class MovedFinder(importlib.abc.MetaPathFinder):

@@ -25,6 +25,9 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 import numpy as np
@@ -39,7 +42,8 @@ GAINS = 232
 MAX_GAINS = 32
 
 __all__ = ["GAINS", "MAX_GAINS", "GainSet", "gain", "declare", "withdraw", "declared",
-           "qualify", "check_gain", "GainError", "gain_values", "default"]
+           "qualify", "check_gain", "GainError", "gain_values", "default", "running",
+           "owner_of"]
 
 
 class GainError(ValueError):
@@ -79,7 +83,8 @@ class GainSet(BaseModel):
     value outside its range is refused with the gain's name and range.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    # strict: a bool or a string is never a number (an int is a float)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -209,9 +214,36 @@ def declared() -> dict[str, type[GainSet]]:
     return dict(_CATALOGUE)
 
 
+_RUNNING: ContextVar[str | None] = ContextVar("suspensionlab_running_controller",
+                                              default=None)
+
+
+@contextmanager
+def running(owner: str | None) -> Iterator[None]:
+    """Within the block, a bare gain name is first looked up in the gain set of controller
+    ``owner`` (the controller a run is resolving its parameters for).
+
+    Parameters
+    ----------
+    owner : str or None
+        The controller being run (None: no preference).
+    """
+    token = _RUNNING.set(owner)
+    try:
+        yield
+    finally:
+        _RUNNING.reset(token)
+
+
 def qualify(name: str) -> str | None:
-    """The qualified name ``owner.gain`` of a gain given as ``owner.gain`` or as a bare name
-    that exactly one declared set has; None if no declared set has it.
+    """The qualified name ``owner.gain`` of a gain given as ``owner.gain``, or as a bare name
+    that the controller being run has (:func:`running`) or that exactly one declared set has;
+    None if no declared set has it.
+
+    Parameters
+    ----------
+    name : str
+        A gain's name, bare (``k_pl``) or qualified (``pressure_skyhook.k_pl``).
 
     Raises
     ------
@@ -222,6 +254,9 @@ def qualify(name: str) -> str | None:
         owner, _, g = name.partition(".")
         cls = _CATALOGUE.get(owner)
         return name if cls is not None and g in cls.model_fields else None
+    run = _RUNNING.get()
+    if run is not None and run in _CATALOGUE and name in _CATALOGUE[run].model_fields:
+        return f"{run}.{name}"
     owners = [o for o, cls in _CATALOGUE.items() if name in cls.model_fields]
     if len(owners) > 1:
         raise GainError(f"gain {name!r} belongs to {', '.join(sorted(owners))}; write "
@@ -251,6 +286,18 @@ def check_gain(qualified: str, value: Any) -> float:
         raise GainError(f"{qualified}: {f!r} is outside its allowed range [{lo:g}, {hi:g}] "
                         f"{cls.unit(g)}".rstrip())
     return f
+
+
+def owner_of(qualified: str) -> str:
+    """The controller that owns gain ``owner.gain`` (the part before the dot).
+
+    Parameters
+    ----------
+    qualified : str
+        A qualified gain name, as :attr:`Params.gains <suspensionlab.model.params.Params.gains>`
+        holds it.
+    """
+    return qualified.partition(".")[0]
 
 
 def default(qualified: str) -> float:

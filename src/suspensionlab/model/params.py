@@ -586,7 +586,7 @@ def make_params(overrides: Mapping[str, Any] | None = None,
     base = base or Params()
     fields = type(base).model_fields
     own = {k: v for k, v in overrides.items() if k not in fields}
-    if not own:
+    if not own and "gains" not in overrides:
         return type(base)(**{**base.model_dump(), **overrides})
     # a controller's own gain (model/gains.py): merged over the gains of base
     try:
@@ -594,8 +594,25 @@ def make_params(overrides: Mapping[str, Any] | None = None,
     except GainError as exc:
         raise ParameterError(str(exc)) from None
     rest = {k: v for k, v in overrides.items() if k in fields}
-    gains = {**dict(base.gains), **dict(rest.pop("gains", ())), **named}
+    gains = {**dict(base.gains), **_qualified(rest.pop("gains", ())), **named}
     return type(base)(**{**base.model_dump(), **rest, "gains": gains})
+
+
+def _qualified(gains: Any) -> dict[Any, Any]:
+    """``gains=`` given to :func:`make_params` (a mapping or pairs) with its names qualified,
+    to merge over the base's: an unknown or malformed entry is left for the field's check."""
+    items = gains.items() if isinstance(gains, Mapping) else gains
+    out = {}
+    try:
+        for k, v in items:
+            q = qualify(k) if isinstance(k, str) else None
+            out[q or k] = v
+    except GainError as exc:
+        raise ParameterError(str(exc)) from None
+    except (TypeError, ValueError):
+        raise ParameterError(f"gains: must be (controller.gain, value) pairs (got "
+                             f"{show(gains, 60)})") from None
+    return out
 
 
 def is_parameter(name: object) -> bool:

@@ -2,8 +2,8 @@
 
 Numba's on-disk cache keys a function on its own source file only, so a change in a callee
 defined in another module leaves a stale cached caller. Every compiled function of the package
-is therefore cached under a directory named after a hash of the package's compiled sources:
-any edit to any of them gives a fresh cache, and an installed release reuses its cache across
+is therefore cached under a directory named after a hash of the package's sources: any
+edit to any of them gives a fresh cache, and an installed release reuses its cache across
 processes (the cold-start cost is paid once per release).
 
 `pure` turns a compiled function back into plain Python, recursively, so the SciPy reference
@@ -31,37 +31,16 @@ from numba.core import config as _nb_config
 from numba.core.registry import CPUDispatcher
 
 _PKG_DIR = Path(__file__).resolve().parents[1]
-# Modules whose functions are compiled; their text defines the cache generation.
-_COMPILED_MODULES = (
-    "numerics/jit.py",
-    "model/layout.py",
-    "road/profile.py",
-    "model/plant.py",
-    "model/passive.py",
-    "model/filter.py",
-    "model/landing_tire.py",
-    "model/rbf.py",
-    "model/backstepping.py",
-    "numerics/engine.py",
-    "sim/batch.py",
-    "sim/sampled.py",
-    "hardware/ecu.py",
-    "controllers/base.py",
-    "controllers/nac.py",
-    "controllers/skyhook.py",
-    "controllers/lqr.py",
-    "controllers/hinf.py",
-    "numerics/rosenbrock.py",
-    "vehicle/fullcar.py",
-)
 
 
 def _source_hash() -> str:
+    """The cache generation: Numba's version and every source file of the package (a
+    constant such as ``gains.MAX_GAINS`` reaches compiled code through modules that import
+    it, so no hand-kept list of "compiled modules" is complete)."""
     h = hashlib.sha256(numba.__version__.encode())
-    for name in _COMPILED_MODULES:
-        path = _PKG_DIR / name
-        if path.exists():
-            h.update(path.read_bytes())
+    for path in sorted(_PKG_DIR.rglob("*.py")):
+        h.update(str(path.relative_to(_PKG_DIR)).encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -241,53 +220,97 @@ def jit(func: Callable | None = None, **kwargs: Any):
     return wrap(func) if func is not None else wrap
 
 
-def _digest_into(h: Any, obj: Any, seen: set[int]) -> None:
-    """Feed ``h`` with what ``obj`` compiles to: a function's bytecode, constants and, through
-    its global names, every function, dispatcher and constant it reads, recursively."""
-    if isinstance(obj, CPUDispatcher):
-        obj = obj.py_func
-    if isinstance(obj, types.FunctionType):
-        if id(obj) in seen:
-            h.update(b"<seen>" + obj.__qualname__.encode())
-            return
-        seen.add(id(obj))
-        h.update(obj.__qualname__.encode())
-        _digest_into(h, obj.__code__, seen)
-        for name in _global_names(obj.__code__):
-            if name in obj.__globals__:
-                h.update(name.encode())
-                _digest_into(h, obj.__globals__[name], seen)
-        for cell in obj.__closure__ or ():
-            _digest_into(h, cell.cell_contents, seen)
-    elif isinstance(obj, types.CodeType):
-        h.update(obj.co_code)
-        for c in obj.co_consts:
-            _digest_into(h, c, seen)
-    elif isinstance(obj, np.ndarray):
-        h.update(str((obj.dtype, obj.shape)).encode() + obj.tobytes())
-    elif isinstance(obj, (tuple, list)):
-        for x in obj:
-            _digest_into(h, x, seen)
-    elif isinstance(obj, (int, float, complex, str, bytes, bool, type(None))):
-        h.update(repr(obj).encode())
-    elif isinstance(obj, types.ModuleType):
-        h.update(obj.__name__.encode())
-    else:  # anything else Numba can read as a global (a type, an enum...): its name
-        h.update(type(obj).__qualname__.encode())
+#: modules read by name only: their contents are the installed library's (numba's version is
+#: in the cache folder's name), not code the user edits
+_LIBRARY_ROOTS = frozenset({"numpy", "math", "cmath", "numba", "scipy", "operator",
+                            "builtins"})
 
 
-def _global_names(code: types.CodeType) -> list[str]:
+class _Digest:
+    """What a compiled function compiles to, fed to a hash: bytecode, constants, names,
+    defaults, closures and, through the global names and module attributes it reads, every
+    function, dispatcher and constant it depends on. ``complete`` turns False on an object it
+    cannot hash by value (then the result must not be cached on disk)."""
+
+    def __init__(self) -> None:
+        self.h = hashlib.sha256()
+        self.seen: set[int] = set()
+        self.complete = True
+
+    def add(self, obj: Any, names: tuple[str, ...] = ()) -> None:
+        h = self.h
+        if isinstance(obj, CPUDispatcher):
+            h.update(repr(sorted(obj.targetoptions.items())).encode())
+            obj = obj.py_func
+        if isinstance(obj, types.FunctionType):
+            if id(obj) in self.seen:
+                h.update(b"<seen>" + obj.__qualname__.encode())
+                return
+            self.seen.add(id(obj))
+            h.update(obj.__qualname__.encode())
+            code_names = _names(obj.__code__)
+            self.add(obj.__code__)
+            self.add(obj.__defaults__)
+            self.add(tuple(sorted((obj.__kwdefaults__ or {}).items())))
+            g = obj.__globals__
+            for name in code_names:
+                if name in g:
+                    h.update(b"g:" + name.encode())
+                    self.add(g[name], code_names)
+            for cell in obj.__closure__ or ():
+                self.add(cell.cell_contents, code_names)
+        elif isinstance(obj, types.CodeType):
+            h.update(obj.co_code)
+            h.update(repr((obj.co_names, obj.co_varnames, obj.co_freevars)).encode())
+            for c in obj.co_consts:
+                self.add(c)
+        elif isinstance(obj, types.ModuleType):
+            h.update(b"m:" + obj.__name__.encode())
+            if obj.__name__.split(".")[0] in _LIBRARY_ROOTS or id(obj) in self.seen:
+                return
+            self.seen.add(id(obj))
+            # a module of the user's or the package's: what the code reads from it (mod.CONST,
+            # mod.helper) is followed like a global
+            for name in names:
+                if not name.startswith("__") and hasattr(obj, name):
+                    h.update(b"a:" + name.encode())
+                    self.add(getattr(obj, name), names)
+        elif isinstance(obj, np.ndarray):
+            h.update(str((obj.dtype, obj.shape)).encode() + obj.tobytes())
+        elif isinstance(obj, np.generic):
+            h.update(str(obj.dtype).encode() + obj.tobytes())
+        elif isinstance(obj, (tuple, list, frozenset)):
+            h.update(f"{type(obj).__name__}{len(obj)}".encode())
+            for x in obj:
+                self.add(x, names)
+        elif isinstance(obj, (int, float, complex, str, bytes, bool, type(None))):
+            h.update(repr(obj).encode())
+        elif isinstance(obj, type):
+            h.update(f"t:{obj.__module__}.{obj.__qualname__}".encode())
+        elif type(obj).__module__.split(".")[0] in _LIBRARY_ROOTS:
+            # a ufunc, a numba type, a builtin function: the library's, by name
+            h.update(f"l:{type(obj).__qualname__}:{getattr(obj, '__name__', '')}".encode())
+        else:
+            h.update(f"?:{type(obj).__qualname__}".encode())
+            self.complete = False
+
+
+def _names(code: types.CodeType) -> tuple[str, ...]:
     names = list(code.co_names)
     for c in code.co_consts:
         if isinstance(c, types.CodeType):
-            names += _global_names(c)
-    return names
+            names += _names(c)
+    return tuple(dict.fromkeys(names))
 
 
 def code_digest(*objs: Any) -> str:
-    """A short hash of the code ``objs`` compile to (functions and dispatchers followed through
-    the globals they read; constants by value). Two calls agree if and only if the compiled
-    code would be the same, up to hash collisions and objects hashed by type name.
+    """A short hash of the code ``objs`` compile to.
+
+    Functions and dispatchers are followed through the globals, closure cells and module
+    attributes they read (``mod.CONST``, ``helpers.h``), recursively; bytecode, names,
+    constants and defaults enter by value, a dispatcher's compile options too; arrays and NumPy
+    scalars by their bytes; NumPy, math and Numba by name. Two calls agree when the compiled
+    code would be the same, up to hash collisions.
 
     Parameters
     ----------
@@ -297,13 +320,13 @@ def code_digest(*objs: Any) -> str:
     Returns
     -------
     str
-        12 hexadecimal digits of a SHA-256.
+        12 hexadecimal digits of a SHA-256; with a trailing ``"?"`` when an object could not
+        be hashed by value (:func:`specialise` then compiles without the on-disk cache).
     """
-    h = hashlib.sha256()
-    seen: set[int] = set()
+    d = _Digest()
     for o in objs:
-        _digest_into(h, o, seen)
-    return h.hexdigest()[:12]
+        d.add(o)
+    return d.h.hexdigest()[:12] + ("" if d.complete else "?")
 
 
 def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
@@ -342,7 +365,10 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     """
     g = dict(template.__globals__)
     g.update(bindings)
-    name = f"{name}_{code_digest(*(bindings[k] for k in sorted(bindings)), sorted(bindings))}"
+    digest = code_digest(*(bindings[k] for k in sorted(bindings)), tuple(sorted(bindings)))
+    if digest.endswith("?"):  # something bound is not hashed by value: never cache it
+        cache, digest = False, digest[:-1]
+    name = f"{name}_{digest}"
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__

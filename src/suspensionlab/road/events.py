@@ -68,7 +68,7 @@ def _tag(t0: float) -> str:
     return "" if t0 == T0 else f"-t{t0:g}s"
 
 
-def bump(height: float, length: float, speed: float, t0: float = T0) -> Road:
+def bump(height: float, length: float, speed: float, *, t0: float = T0) -> Road:
     """A (1 - cos) bump of peak height H (m) and length L (m) crossed at speed v (m/s).
 
     xr = H/2 (1 - cos(2 pi v (t - t0) / L)) on [t0, t0 + L/v), 0 elsewhere; xr and vr are 0
@@ -95,7 +95,7 @@ def bump(height: float, length: float, speed: float, t0: float = T0) -> Road:
                             f"({t0:g}-{t1:g} s)")
 
 
-def pothole(depth: float, length: float, speed: float, t0: float = T0) -> Road:
+def pothole(depth: float, length: float, speed: float, *, t0: float = T0) -> Road:
     """A (1 - cos) pothole of peak depth D (m, > 0) and length L (m) at speed v (m/s).
 
     xr = -D/2 (1 - cos(2 pi v (t - t0) / L)) on [t0, t0 + L/v), 0 elsewhere; the wheel is

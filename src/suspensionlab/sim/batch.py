@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from ..infra.checks import check_choice, check_int, shown
+from ..model.gains import running
 from ..model.params import ParameterError, Params, make_params
 from ..numerics import rosenbrock
 from ..numerics.engine import DP5_TABLEAU, OK
@@ -24,7 +25,16 @@ from ..numerics.jit import specialise
 from ..presets import resolve_params
 from ..road.profile import Road
 from ..scoring import metrics as _metrics
-from .checks import STATUS, check_numbers, check_output_size, check_work, output_grid, resolve_road
+from .checks import (
+    STATUS,
+    check_gains_of,
+    check_numbers,
+    check_output_size,
+    check_tire_damping,
+    check_work,
+    output_grid,
+    resolve_road,
+)
 from .systems import System, get_system
 
 SIGNALS = ("xs", "xr", "ST", "Rh", "F_Dt", "PL", "u", "as")
@@ -235,7 +245,8 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     n_threads = numba.config.NUMBA_NUM_THREADS
     if threads is not None:
         n_threads = min(check_int("threads", threads, 1, 2**62), n_threads)
-    base = resolve_params(params)
+    with running(sysm.name):  # a bare gain name is the system's own
+        base = resolve_params(params)
     method = check_choice("method", method, ("dopri5", "rosenbrock", "auto"))
     rd = resolve_road(case, road)
     rd.check_t_end(t_end)  # batch rows have no diagnostics: a table must cover the run
@@ -246,11 +257,11 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     block = _block_size(sysm, n_out, block, n_threads)
     for v in vlist:
         sysm.check_overrides(v)
-    prms = [sysm.effective(pr) for pr in validate_variants(vlist, base)]
-    if (sysm.controller is not None and sysm.controller.needs_tire_damping
-            and any(pr.Ct <= 0 for pr in prms)):
-        raise ValueError(f"Ct must be > 0 N s/m for the {sysm.name}: the landing tire "
-                         "(eq. 13) divides by it")
+    with running(sysm.name):
+        prms = [sysm.effective(pr) for pr in validate_variants(vlist, base)]
+    for pr in prms:
+        check_gains_of(sysm.name, pr)
+    check_tire_damping(sysm, prms)
     t_out = output_grid(t_end, dt_out)
     bps = rd.breakpoints(float(t_out[-1]))
     # simulate's step-count check; the stability limit of each variant's loop is not

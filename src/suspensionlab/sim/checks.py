@@ -16,8 +16,10 @@ from typing import Any
 import numpy as np
 
 from ..infra.checks import check_choice, check_int, check_real, shown
-from ..model.params import Params
+from ..model.gains import owner_of, running
+from ..model.params import ParameterError, Params
 from ..numerics.engine import NONFINITE, TOO_MANY, UNDERFLOW
+from ..presets import resolve_params
 from ..road.profile import Road
 from ..road.profile import case as road_case
 from .analysis import closed_loop_eigenvalues
@@ -310,3 +312,78 @@ def road_end_note(rd: Road, t_end: float) -> float | None:
         warnings.warn(str(exc), RuntimeWarning, stacklevel=3)
         return float(rd.end_time())
     return None
+
+
+def check_gains_of(system: str, prm: Params) -> None:
+    """Refuse gains of another controller in the parameters of a run of ``system``: they
+    would change nothing (a gain applies to its own controller only).
+
+    Parameters
+    ----------
+    system : str
+        The system being run.
+    prm : Params
+        Its parameters.
+
+    Raises
+    ------
+    ParameterError
+        A gain in ``prm.gains`` that ``system`` does not own.
+    """
+    other = [k for k, _ in prm.gains if owner_of(k) != system]
+    if other:
+        raise ParameterError(f"params: {', '.join(other)} belongs to {owner_of(other[0])}, "
+                             f"not to {system}: a gain applies to its own controller only")
+
+
+def check_tire_damping(sysm: Any, prms: Any, where: str = "") -> None:
+    """Refuse Ct = 0 for a controller that divides by it (the landing tire, eq. 13).
+
+    Parameters
+    ----------
+    sysm : System or FullCarSystem
+        The system being run.
+    prms : iterable of Params
+        The parameter sets (variants, corners) it runs with.
+    where : str
+        A prefix for the message (a corner's name).
+
+    Raises
+    ------
+    ValueError
+        Ct <= 0 for a controller with ``needs_tire_damping``.
+    """
+    ctrl = sysm.controller
+    if ctrl is not None and ctrl.needs_tire_damping and any(p.Ct <= 0 for p in prms):
+        raise ValueError(f"{where}Ct must be > 0 N s/m for the {sysm.name}: the landing tire "
+                         "(eq. 13) divides by it")
+
+
+def run_params(sysm: Any, params: Any) -> Params:
+    """The parameters a run of ``sysm`` uses, from what the caller gave.
+
+    ``params`` is resolved as :func:`~suspensionlab.presets.resolve_params` does, with a bare
+    gain name taken as the system's own (:func:`suspensionlab.model.gains.running`); an
+    override of a value the controller fixes, a gain of another controller and Ct = 0 for the
+    landing tire are refused; the values the controller fixes are applied.
+
+    Parameters
+    ----------
+    sysm : System
+        The system being run.
+    params : Params, dict, str, Path or None
+        What the caller gave.
+
+    Returns
+    -------
+    Params
+        The effective parameters.
+    """
+    with running(sysm.name):
+        prm = resolve_params(params)
+    if isinstance(params, Mapping):
+        sysm.check_overrides(params)
+    check_gains_of(sysm.name, prm)
+    prm = sysm.effective(prm)
+    check_tire_damping(sysm, [prm])
+    return prm

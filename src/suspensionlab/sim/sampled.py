@@ -51,6 +51,7 @@ from ..hardware.ecu import (
 )
 from ..hardware.estimator import N_EST
 from ..infra.checks import check_real
+from ..model.gains import running
 from ..model.layout import U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, plant_rhs, tire_force, tire_outputs
@@ -59,7 +60,7 @@ from ..numerics.jit import jit, specialise
 from ..presets import resolve_params
 from ..road.profile import Road, road_eval
 from ..scoring.metrics import LIMIT_CYCLE_THRESHOLD_MA, detect_limit_cycle, road_input_end
-from .checks import check_numbers, check_output_size, resolve_road
+from .checks import check_numbers, check_output_size, resolve_road, run_params
 from .results import Result, SimulationError, SolverStats
 from .simulate import build_result, simulate_quarter
 from .systems import get_system
@@ -543,8 +544,9 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or not (
             0 <= seed < 2**32):
         raise ValueError(f"seed must be an integer in [0, 2**32) (got {seed!r})")
-    prm = resolve_params(params)
-    plant_prm = prm if plant_params is None else resolve_params(plant_params)
+    prm = run_params(sysm, params)  # checked, with the values the controller fixes
+    with running(sysm.name):
+        plant_prm = prm if plant_params is None else resolve_params(plant_params)
     try:
         hw = resolve_hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
                        u_max_mA=u_max_mA, noise=noise, adc_bits=adc_bits, dac_bits=dac_bits,
@@ -593,7 +595,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     out_sys = replace(sysm, output_names=sysm.output_names + HW_OUTPUTS)
     check_output_size(n * period, every * period / sub,
                       out_sys.n_states + len(out_sys.output_names))
-    design = sysm.effective(prm)
+    design = prm
     limit = hw.u_max_mA if hw.u_max_mA is not None else design.u_max_mA
     if limit is not None and hw.u_max_mA is None:
         hw = Hardware(**{**hw_info, "u_max_mA": limit})

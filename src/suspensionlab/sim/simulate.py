@@ -18,7 +18,6 @@ from ..infra.checks import check_choice, shown
 from ..model.params import Params
 from ..numerics import rosenbrock
 from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY
-from ..presets import resolve_params
 from ..road.profile import Road
 from .checks import (
     BACKENDS,
@@ -33,6 +32,7 @@ from .checks import (
     output_grid,
     resolve_road,
     road_end_note,
+    run_params,
 )
 from .results import BASE_COLUMNS, Result, SimulationError, SolverStats
 from .systems import get_system
@@ -156,15 +156,9 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     elif method != "rk4" and dt is not None:
         raise ValueError("dt is the step of method='rk4'; dopri5 chooses its own steps "
                          "(bound them with max_step)")
-    prm = resolve_params(params)
-    if isinstance(params, dict):
-        sysm.check_overrides(params)
-    prm = sysm.effective(prm)  # the values an ablation fixes (e.g. nac_noadapt: Gamma_i = 0)
+    prm = run_params(sysm, params)  # with the values an ablation fixes (nac_noadapt: Gamma_i = 0)
     rd = resolve_road(case, road)
     road_note = road_end_note(rd, t_end)
-    if sysm.controller is not None and sysm.controller.needs_tire_damping and prm.Ct <= 0:
-        raise ValueError(f"Ct must be > 0 N s/m for the {sysm.name}: the landing tire "
-                         "(eq. 13) divides by it")
     n_signals = sysm.n_states + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)
     atol, xlim = sysm.tolerances(prm, rtol, atol_scale)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -15,8 +16,9 @@ from ..controllers.registry import get as get_controller
 from ..controllers.registry import names as controller_names
 from ..infra.checks import did_you_mean
 from ..model import passive
+from ..model.gains import GainError, qualify, running
 from ..model.layout import pack
-from ..model.params import ParameterError, Params
+from ..model.params import ParameterError, Params, make_params
 from ..model.plant import N_PLANT
 from ..numerics.engine import Compiled
 
@@ -101,12 +103,25 @@ class System:
         ParameterError
             One of them is a value the controller fixes.
         """
-        fixed = self.controller.fixed if self.controller else {}
-        bad = sorted(set(names) & set(fixed))
+        fixed = {self._own_name(k): v for k, v in
+                 (self.controller.fixed if self.controller else {}).items()}
+        bad = sorted({self._own_name(n) for n in names} & set(fixed))
         if bad:
             shown = ', '.join(f'{k} = {fixed[k]:g}' for k in bad)
             raise ParameterError(f"{self.name} fixes {shown}"
                                  "; use another system to change it")
+
+    def _own_name(self, name: Any) -> Any:
+        """A parameter's name with this controller's gains written bare ("k" for
+        "controller.k"), so that both spellings compare equal."""
+        if not isinstance(name, str):
+            return name
+        try:
+            with running(self.name):
+                q = qualify(name)
+        except GainError:
+            return name
+        return q.partition(".")[2] if q and q.startswith(self.name + ".") else name
 
     def tolerances(self, prm: Params, rtol: float, atol_scale: float | None = None):
         """(atol, xlim) per state: atol = atol_scale (default rtol) x the state's scale; a
@@ -176,9 +191,12 @@ def effective_params(ctrl: Controller | None, prm: Params) -> Params:
         The parameters the run uses.
     """
     fixed = ctrl.fixed if ctrl else {}
-    if not fixed or all(getattr(prm, k) == v for k, v in fixed.items()):
+    if not fixed:
         return prm
-    return prm.replace(**fixed)
+    with running(ctrl.name):  # a fixed value may be one of the controller's own gains
+        if all(prm.value(k) == v for k, v in fixed.items()):
+            return prm
+        return make_params(fixed, base=prm)
 
 
 _COMPILED: dict[Law, Compiled] = {}

@@ -93,6 +93,7 @@ from ..infra.checks import SpecError, did_you_mean
 from ..infra.cluster import local_cluster
 from ..infra.outdir import atomic_write, atomic_write_text
 from ..infra.parallel import check_scheduler, connect
+from ..model.gains import GainError, owner_of, qualify, running
 from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
 from ..road.profile import Road, from_csv
 from ..road.profile import case as road_case
@@ -684,16 +685,34 @@ def run_chunk(chunk: list[dict], road: Road, settings: dict[str, Any],
 
 
     keys = list(settings["names"])
-    variants = [{k: r[k] for k in keys} for r in chunk]
-    df = simulate_batch(chunk[0]["system"], variants, road=road, t_end=settings["t_end"],
-                        params=make_params(settings["base"]), dt_out=settings["dt_out"],
+    system = chunk[0]["system"]
+    # a gain applies to its own controller only: the other systems run without it (the
+    # table still records the variant)
+    mine = [k for k in keys if _applies(k, system)]
+    variants = [{k: r[k] for k in mine} for r in chunk]
+    base = {k: v for k, v in settings["base"].items() if _applies(k, system)}
+    df = simulate_batch(system, variants, road=road, t_end=settings["t_end"],
+                        params=make_params(base), dt_out=settings["dt_out"],
                         rtol=settings["rtol"], threads=threads)
     meta = pd.DataFrame([{k: r[k] for k in ("run_id", "system", "road", "variant")}
                          for r in chunk])
-    df = pd.concat([meta, df.drop(columns=keys)], axis=1)
+    df = pd.concat([meta, df.drop(columns=mine)], axis=1)
     for k in keys:
         df[k] = [r[k] for r in chunk]
     return _flatten(df)
+
+
+def _applies(name: str, system: str) -> bool:
+    """Whether parameter ``name`` of a sweep applies to ``system``: every plant parameter
+    does; a controller's gain, to that controller only."""
+    if name in Params.model_fields:
+        return True
+    try:
+        with running(system):
+            q = qualify(name)
+    except GainError:  # a bare name several other controllers have
+        return False
+    return q is not None and owner_of(q) == system
 
 
 def _flatten(df):

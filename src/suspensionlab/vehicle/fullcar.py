@@ -453,7 +453,8 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
     passive : bool
         The passive car (no actuator): the other arguments are ignored.
     """
-    key = (name, law, signals, corner_u, corner_signals, passive)
+    key = (name, law, signals, corner_u, corner_signals, passive,
+           None if mask is None else np.asarray(mask).tobytes(), nc, n_sig, n_work)
     if key in _CACHE:
         return _CACHE[key]
     if passive:

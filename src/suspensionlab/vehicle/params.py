@@ -320,6 +320,10 @@ def resolve_fullcar_params(params: Any) -> FullCarParams:
         # quarter-car parameters (and controllers' gains) apply to every corner
         own = {k: v for k, v in params.items() if k in FullCarParams.model_fields}
         corner = {k: v for k, v in params.items() if k not in own}
+        clash = sorted(k for k in own if is_parameter(k) and k not in Params.model_fields)
+        if clash:
+            raise ParameterError(f"{clash[0]!r} is both a full-car field and a controller's "
+                                 "gain: write the gain as controller.gain")
         if corner and all(is_parameter(k) for k in corner):
             return FullCarParams.uniform(make_params(corner)).replace(**own)
         return FullCarParams(**dict(params))

@@ -20,6 +20,7 @@ from ..controllers.registry import get as get_controller
 from ..controllers.registry import names as controller_names
 from ..controllers.skyhook import SIGNAL_NAMES as SKY_SIGNALS
 from ..infra.checks import check_choice
+from ..model.gains import running
 from ..model.layout import pack
 from ..model.params import Params
 from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY, Compiled
@@ -27,9 +28,11 @@ from ..road.profile import Road
 from ..sim.checks import (
     BACKENDS,
     STATUS,
+    check_gains_of,
     check_numbers,
     check_output_size,
     check_solver,
+    check_tire_damping,
     check_work,
     output_grid,
     resolve_road,
@@ -370,13 +373,12 @@ def simulate_full(system: str = "passive", case: int | None = None,
     if method != "rk4" and dt is not None:
         raise ValueError("dt is the step of method='rk4'; dopri5 chooses its own steps "
                          "(bound them with max_step)")
-    fc = sysm.effective(resolve_fullcar_params(params))
+    with running(sysm.name):  # a bare gain name is the system's own
+        fc = sysm.effective(resolve_fullcar_params(params))
     rd = resolve_road4(case, road)
-    if sysm.controller is not None and sysm.controller.needs_tire_damping:
-        for w, p in zip(CORNERS, fc.corners):
-            if p.Ct <= 0:
-                raise ValueError(f"{w}: Ct must be > 0 N s/m for the {sysm.name}: the landing "
-                                 "tire (eq. 13) divides by it")
+    for w, p in zip(CORNERS, fc.corners):
+        check_gains_of(sysm.name, p)
+        check_tire_damping(sysm, [p], f"{w}: ")
     n_signals = len(sysm.state_names) + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)
     atol, xlim = sysm.tolerances(fc, rtol, atol_scale)

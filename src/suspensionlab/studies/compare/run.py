@@ -251,7 +251,8 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
 
         client = connect(scheduler)
         try:
-            snap = snapshot()  # controllers registered outside the package travel with the work
+            # the controllers registered outside the package travel with the work
+            snap = snapshot({j.controller for j in jobs})
             futs = {client.submit(run_registered, snap, run_job, j, prm, pure=False): i
                     for i, j in enumerate(jobs)}
             for fut in as_completed(futs, loop=client.loop):
@@ -266,7 +267,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
 
 
         with process_pool(workers) as ex:
-            snap = snapshot()
+            snap = snapshot({j.controller for j in jobs})
             futs = {ex.submit(run_registered, snap, run_job, j, prm): i
                     for i, j in enumerate(jobs)}
             for fut in completed(futs):

@@ -63,6 +63,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ...controllers import CONTROLLERS
 from ...hardware import PROFILES, Hardware
 from ...infra.checks import SpecError, did_you_mean, show, show_path
+from ...model.gains import GainError, owner_of, qualify, running
 from ...model.params import ParameterError, Params, is_parameter, read_toml
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
@@ -311,6 +312,16 @@ def _check_parameters(spec: TuneSpec) -> None:
         if not is_parameter(name):
             hint = did_you_mean(name, Params.model_fields)
             raise SpecError(f"{where}: unknown parameter{hint}; see `suspensionlab params`")
+        if name not in Params.model_fields:  # a gain: the tuned controller's own only
+            ctrl = spec.study.controller
+            try:
+                with running(ctrl):
+                    owner = owner_of(qualify(name) or name)
+            except GainError as exc:
+                raise SpecError(f"{where}: {exc}") from None
+            if owner != ctrl:
+                raise SpecError(f"{where}: a gain of {owner}, not of {ctrl}; tuning it "
+                                "would change nothing")
         if not _tunable(name):
             why = ("the valve current limit is set by [hardware] u_max_mA"
                    if name in NOT_TUNABLE else "not a numeric parameter")

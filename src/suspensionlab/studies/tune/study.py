@@ -398,6 +398,7 @@ class _Evaluator:
 
     def __init__(self, spec: TuneSpec, workers: int, scheduler: str | None):
         self.spec_json = spec.canonical()
+        self.snap = snapshot([spec.study.controller])  # a user's controller travels too
         self.workers, self.scheduler = workers, scheduler
         self._stack = contextlib.ExitStack()
 
@@ -416,12 +417,12 @@ class _Evaluator:
 
     def map(self, jobs: list[dict[str, float]]) -> list[dict[str, Any]]:
         if self.client is not None:
-            futs = [self.client.submit(run_registered, snapshot(), _evaluate_job, self.spec_json, p,
+            futs = [self.client.submit(run_registered, self.snap, _evaluate_job, self.spec_json, p,
                                        pure=False)
                     for p in jobs]
             return self.client.gather(futs)
         if self.pool is not None:
-            futs = [self.pool.submit(run_registered, snapshot(), _evaluate_job, self.spec_json, p)
+            futs = [self.pool.submit(run_registered, self.snap, _evaluate_job, self.spec_json, p)
                     for p in jobs]
             return [f.result() for f in futs]
         return [_evaluate_job(self.spec_json, p) for p in jobs]
