@@ -10,6 +10,7 @@ beneath it (docs/architecture.md).
 """
 
 from .api import simulate
+from .controllers.registry import load_plugins as _load_plugins
 from .infra import moved as _moved
 from .infra.version import __version__
 from .model.params import ParameterError, Params, load_params, make_params
@@ -22,3 +23,4 @@ __all__ = ["simulate", "simulate_batch", "compare", "Params", "make_params", "lo
            "ParameterError", "Result", "SimulationError", "Road", "__version__"]
 
 _moved.install()
+_load_plugins()  # installed controller plugins, with their gains, are known from here on

@@ -51,7 +51,7 @@ def _doc() -> str:
     doc = simulate_quarter.__doc__ or ""
     head, sep, tail = doc.partition("    Returns\n    -------")
     doc = head.rstrip("\n") + "\n" + _VEHICLE_DOC + sep + tail
-    doc = doc.replace("one road: the quarter car (``suspensionlab.simulate`` with\n    "
+    doc = doc.replace("one road: the quarter car (``suspensionlab.sim.simulate`` with\n    "
                       "``vehicle=\"quarter\"``).", "one road, on the quarter car or the full car.")
     return doc.replace("from suspensionlab.sim.simulate import simulate_quarter",
                        "from suspensionlab import simulate").replace(

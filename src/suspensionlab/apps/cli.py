@@ -32,6 +32,7 @@ from ..infra.outdir import (
     record,
 )
 from ..infra.version import __version__
+from ..model.gains import default as gain_default
 from ..model.params import ParameterError, Params
 from ..road.profile import case as road_case
 from ..road.profile import from_csv
@@ -202,6 +203,9 @@ def _overrides(prm: Params) -> str:
         if r["label"] == "overridden":
             unit = f" {r['unit']}" if r["unit"] not in ("", "-") else ""
             shown.append(f"{r['name']} = {_fmt(r['value'])}{unit}")
+    for name, value in prm.gains:  # a registered controller's own gains
+        if value != gain_default(name):
+            shown.append(f"{name} = {_fmt(value)}")
     return ", ".join(shown) or "none (every value equals its default)"
 
 
@@ -245,7 +249,7 @@ def run(case: int | None = typer.Option(None, "--case",
                                         help="road Case 1-4 (this or --road is required)"),
         road: Path | None = typer.Option(None, "--road", help="CSV road: columns t (s), xr (m)"),
         system: str = typer.Option("nac", "--system", help="passive or a controller: nac, "
-                                   "annc, lqr, skyhook, ... (suspensionlab.systems)"),
+                                   "annc, lqr, skyhook, ... (suspensionlab.sim.systems)"),
         t_end: float = typer.Option(3.0, "--t-end", help="final time, s"),
         params: str | None = typer.Option(None, "--params", help=PARAMS_HELP),
         out: Path | None = typer.Option(
@@ -283,7 +287,7 @@ def run(case: int | None = typer.Option(None, "--case",
         _fail("--hardware closes a sampled loop (the plant by DP5(4) between samples): "
               "--method and --dt do not apply")
     prm = _load(params)
-    if out is not None:  # the output rule (suspensionlab.outdir), before the work
+    if out is not None:  # the output rule (suspensionlab.infra.outdir), before the work
 
         try:
             out = claim(out, "run")
@@ -371,7 +375,7 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
 
 
     prm = _load(params)
-    try:  # the output rule (suspensionlab.outdir), before the work and the progress bar
+    try:  # the output rule (suspensionlab.infra.outdir), before the work and the progress bar
         check_replaceable(claim(out, "reproduce"))
     except OutputDirError as exc:
         _fail(str(exc))
@@ -466,7 +470,7 @@ def sweep(spec: Path = typer.Argument(..., metavar="SPEC", help="sweep spec (TOM
 @app.command()
 def compare(controllers: str = typer.Option(
                 "passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc", "--controllers",
-                help="comma-separated systems (suspensionlab.systems.SYSTEMS)"),
+                help="comma-separated systems (suspensionlab.sim.systems.SYSTEMS)"),
             roads: str = typer.Option(
                 "case1,case2,case3,case4,bump:0.05x2.5@20,iso:C@20:len=100", "--roads",
                 help="comma-separated road specs: case1..case4, iso:C@20[:len=200:seed=3], "
@@ -596,5 +600,5 @@ def main() -> None:  # pragma: no cover
     app()
 
 
-if __name__ == "__main__":  # python -m suspensionlab.apps.cli (and the old suspensionlab.cli)
+if __name__ == "__main__":  # python -m suspensionlab.apps.cli (and the old suspensionlab.apps.cli)
     main()

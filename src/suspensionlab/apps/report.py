@@ -398,9 +398,9 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     """Run every experiment and write the report into ``out`` (atomically). Returns the
     metrics document.
 
-    ``out`` follows the output-directory rule of :mod:`suspensionlab.outdir`: it is created
+    ``out`` follows the output-directory rule of :mod:`suspensionlab.infra.outdir`: it is created
     if missing, and an existing directory is replaced only if it is a previous report
-    holding nothing else; otherwise :class:`~suspensionlab.outdir.OutputDirError` is raised
+    holding nothing else; otherwise :class:`~suspensionlab.infra.outdir.OutputDirError` is raised
     before any work starts.
     """
 
@@ -410,7 +410,7 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     if total:
         total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 18)
     t0 = time.perf_counter()
-    # the output rule (suspensionlab.outdir), checked before the work: refuse a folder that
+    # the output rule (suspensionlab.infra.outdir), checked before the work: refuse a folder that
     # holds anything reproduce did not write, or that cannot be written
     out = _outdir.claim(out, "reproduce")
     _outdir.check_replaceable(out)
@@ -526,7 +526,7 @@ def _param_value(r: dict[str, Any]) -> str:
 def _hardware_runs(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
     """The section "NAC on hardware": the shipped presets, the paper-gain NAC and the LQR in
     the 1 kHz ECU loop on the Cases and ISO C at 20 m/s (the preset also at 500 Hz and 2 kHz
-    unless quick), and the preset's targets (:mod:`suspensionlab.study.onhardware`)."""
+    unless quick), and the preset's targets (:mod:`suspensionlab.studies.onhardware`)."""
     import pandas as pd
 
 
@@ -636,8 +636,8 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
               "holds" if c["holds"] else "**does not hold**"] for c in claims])
     d.p("The definitions the paper leaves open (compensation, ST decay, tire-force "
         "oscillation) are in [the model, section 7](#model-7) and [the claims document]"
-        "(#claims-doc) (`suspensionlab.claims` computes them); every departure from the "
-        "printed equations is in [the errata](#errata).")
+        "(#claims-doc) (`suspensionlab.studies.paper.claims` computes them); every departure "
+        "from the printed equations is in [the errata](#errata).")
     if readings is not None:
         _tire_readings_section(d, readings, prm)
     if hw is not None:

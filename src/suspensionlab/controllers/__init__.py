@@ -21,6 +21,7 @@ from .registry import (
     get,
     is_builtin,
     load_module,
+    load_plugins,
     names,
     register,
     restore,
@@ -31,4 +32,5 @@ from .registry import (
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "Controller", "Law",
            "GainSet", "gain", "BASE_OUTPUTS", "MEASURABLE", "ENTRY_POINT_GROUP", "snapshot",
-           "restore", "run_registered", "is_builtin", "load_module"]
+           "restore", "run_registered", "is_builtin", "load_module",
+           "load_plugins"]

@@ -12,7 +12,7 @@ is NaN, so a law that computes with a signal it did not declare makes the run fa
 false, would not be caught: the registered laws do arithmetic with every signal they read).
 ``wk`` is scratch owned by the integrator (the hot path allocates nothing).
 
-The plant (eqs. 1-10, :func:`suspensionlab.plant.plant_rhs`) and its options (tire contact,
+The plant (eqs. 1-10, :func:`suspensionlab.model.plant.plant_rhs`) and its options (tire contact,
 current limit, relief valve) are the same for every controller: the loop template below is
 the only place where plant and controller meet. One loop is compiled per law (``specialise``),
 cached under the source-hashed directory like every compiled function of the package.

@@ -49,7 +49,8 @@ from ..model.params import Params
 from .base import BASE_OUTPUTS, MEASURABLE, Controller, Law, no_projection, no_signals
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "ENTRY_POINT_GROUP",
-           "snapshot", "restore", "run_registered", "is_builtin", "load_module"]
+           "snapshot", "restore", "run_registered", "is_builtin", "load_module",
+           "load_plugins"]
 
 #: The entry-point group of controller plugins. Each entry point names a :class:`Controller`,
 #: or a callable that registers its controllers (and may return one to register).
@@ -194,8 +195,8 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
                       f"{ctrl.description!r} (register(..., replace=True))", RuntimeWarning,
                       stacklevel=2)
     if ctrl.gains is not None:
-        clash = sorted(set(ctrl.gains.model_fields) & set(Params.model_fields))
-        if clash:
+        clash = sorted(g for g in ctrl.gains.model_fields if hasattr(Params, g))
+        if clash:  # a field, or a derived quantity such as W or b3: its name would win
             raise ValueError(f"{name}: gain names {clash} are parameters of the plant; "
                              "rename them (e.g. prefix the controller's name)")
         try:
@@ -233,7 +234,11 @@ def unregister(name: str) -> None:
     withdraw(name)
 
 
-def _load_plugins() -> None:
+def load_plugins() -> None:
+    """Register the controllers of the installed plugins (the entry-point group
+    :data:`ENTRY_POINT_GROUP`), once per process; ``import suspensionlab`` calls it, as
+    gymnasium loads its plugins on import. A plugin that fails to load, or whose controller's
+    name is taken, is named in a :class:`RuntimeWarning` and skipped."""
     global _PLUGINS_LOADED
     if _PLUGINS_LOADED:
         return
@@ -292,7 +297,7 @@ def load_module(target: str) -> ModuleType:
 
 def names() -> tuple[str, ...]:
     """The registered controllers' names, built-ins first, in registration order."""
-    _load_plugins()
+    load_plugins()
     return tuple(_REGISTRY)
 
 
@@ -327,7 +332,7 @@ def get(name: str) -> Controller:
     if not isinstance(name, str):
         raise TypeError(f"controller name must be a string (got {type(name).__name__})")
     key = name.lower()
-    _load_plugins()  # on the first look-up of any name: the same registry whatever is asked
+    load_plugins()  # on the first look-up of any name: the same registry whatever is asked
     try:
         return _REGISTRY[key]
     except KeyError:
@@ -396,7 +401,7 @@ def snapshot(names: Iterable[str] | None = None) -> bytes:
     ValueError
         A controller that cannot be pickled, named with the cause.
     """
-    _load_plugins()
+    load_plugins()
     wanted = None if names is None else {n.lower() for n in names}
     out = []
     for n, c in _REGISTRY.items():

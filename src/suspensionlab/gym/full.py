@@ -24,7 +24,7 @@ the mean over the four wheels of the squared dynamic tire load over ``holding_re
 ``travel_penalty`` per corner beyond ST_C or ST_E and ``liftoff_penalty`` per wheel off the
 road.
 
-An episode is a full-car road spec (:mod:`suspensionlab.vehicle.arena`: ISO 8608 left and
+An episode is a full-car road spec (:mod:`suspensionlab.studies.compare.full`: ISO 8608 left and
 right tracks with a seed drawn at ``reset(seed=...)`` unless the spec has ``:seed=``, events
 and Cases with ``:wheels=``) driven to its end; it terminates early only if the integration
 fails.

@@ -4,9 +4,9 @@
 same sensors an agent sees: it runs the ECU's estimator (the steady-state Kalman filter and
 the valve model of :mod:`suspensionlab.hardware.estimator`) on the observations and the
 controller's compiled law on the estimate, exactly as the hardware loop of
-:func:`suspensionlab.discrete.simulate_sampled` does with ``estimator="kalman"``. An RL
+:func:`suspensionlab.sim.sampled.simulate_sampled` does with ``estimator="kalman"``. An RL
 policy and a baseline are then scored by :func:`score` on the same roads, seeds and scores
-as the arena's league (:mod:`suspensionlab.scores`).
+as the arena's league (:mod:`suspensionlab.scoring.scores`).
 """
 
 from __future__ import annotations
@@ -116,8 +116,9 @@ def episode(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int =
 
 def score(env: QuarterCarEnv, policy: Callable[[np.ndarray], Any], seed: int = 0,
           label: str = "policy") -> dict[str, Any]:
-    """One episode as a row of the arena's league (:func:`suspensionlab.arena.run_job`'s
-    columns: controller, road, seed, budget, t_end_s, status, the scores) plus the reward.
+    """One episode as a row of the arena's league (the columns of
+    :func:`suspensionlab.studies.compare.run.run_job`: controller, road, seed, budget, t_end_s,
+    status, the scores) plus the reward.
 
     Parameters
     ----------

@@ -17,7 +17,7 @@ scores, with the same limits the tuner constrains.
 
 An episode is a road (``"iso:C@20:len=100"`` by default, the seed drawn from the
 environment's own generator at ``reset(seed=...)``; any road spec of
-:func:`suspensionlab.events.parse_road_spec`) driven to its end; it terminates early only if
+:func:`suspensionlab.road.parse_road_spec`) driven to its end; it terminates early only if
 the plant integration fails (non-finite state).
 """
 
@@ -123,7 +123,7 @@ class QuarterCarEnv(gym.Env):
     Parameters
     ----------
     road : str
-        Road spec (:func:`suspensionlab.events.parse_road_spec`); a seeded road draws its
+        Road spec (:func:`suspensionlab.road.parse_road_spec`); a seeded road draws its
         seed from the environment's generator at each reset unless it gives ``:seed=``.
     params : Params, dict or preset name, optional
         The plant.
@@ -264,7 +264,7 @@ class QuarterCarEnv(gym.Env):
         return m.astype(np.float32), info
 
     def result(self):
-        """The episode so far as a :class:`~suspensionlab.results.Result` (set ``record =
+        """The episode so far as a :class:`~suspensionlab.sim.results.Result` (set ``record =
         True`` before ``reset``): the arena's scores apply to it."""
         from types import SimpleNamespace
 

@@ -1,6 +1,6 @@
 """The hardware loop: an ECU's sample rate, delay, converters, sensors and estimator.
 
-:class:`Hardware` holds the options :func:`suspensionlab.discrete.simulate_sampled` closes the
+:class:`Hardware` holds the options :func:`suspensionlab.sim.sampled.simulate_sampled` closes the
 loop with; :mod:`.estimator` designs the Kalman filter for the states the ECU does not
 measure; :mod:`.ecu` is the compiled side (docs/hardware.md).
 

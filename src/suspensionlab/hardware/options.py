@@ -1,6 +1,6 @@
 """The options of a hardware loop: what an ECU samples, how late it acts, what it can send.
 
-:class:`Hardware` is the set of options :func:`suspensionlab.discrete.simulate_sampled` closes
+:class:`Hardware` is the set of options :func:`suspensionlab.sim.sampled.simulate_sampled` closes
 the loop with; :class:`SensorNoise` is the noise of the sensors it reads. Both are frozen,
 validated pydantic models: a bad value is refused with the field's name and range.
 
@@ -96,7 +96,7 @@ class Hardware(BaseModel):
         t_{k + delay_samples} (0: at once).
     u_max_mA : float or None
         Current limit of the valve driver, mA (None: unlimited; the arena's rated valve is
-        :func:`suspensionlab.arena.rated_current_mA`, 3.73 mA with the default parameters).
+        :func:`suspensionlab.model.valve.rated_current_mA`, 3.73 mA with the default parameters).
     noise : SensorNoise or None
         Sensor noise (None: noise-free); ``"realistic"`` gives :class:`SensorNoise` defaults.
     adc_bits, dac_bits : int or None

@@ -59,6 +59,55 @@ MOVED: dict[str, str] = {
 }
 
 
+#: names that left their module in the regrouping: (old module, name) -> the module that has it
+MOVED_NAMES: dict[tuple[str, str], str] = {
+    **{("suspensionlab.arena", n): "suspensionlab.studies.compare.league"
+       for n in ("league", "relative_to_passive")},
+    **{("suspensionlab.arena", n): "suspensionlab.model.valve"
+       for n in ("rated_current_mA", "RATED_CURRENT_MA", "RATED_FLOW_M3_S", "RATED_DROP_PA")},
+    ("suspensionlab.arena", "SETTLE_S"): "suspensionlab.road.events",
+    **{("suspensionlab.vehicle.arena", n): "suspensionlab.vehicle.road4"
+       for n in ("split_wheels", "parse_full_spec", "full_road")},
+    **{("suspensionlab.sweep", n): "suspensionlab.infra.parallel"
+       for n in ("connect", "check_scheduler", "SchedulerError", "CONNECT_TIMEOUT")},
+    ("suspensionlab.sweep", "atomic_write_text"): "suspensionlab.infra.outdir",
+    **{("suspensionlab.results", n): "suspensionlab.infra.outdir"
+       for n in ("atomic_write", "atomic_write_text")},
+    **{("suspensionlab.params", n): "suspensionlab.infra.checks"
+       for n in ("cut", "one_line", "show", "did_you_mean", "show_path", "MAX_MESSAGE")},
+    ("suspensionlab.study.tune", "hardware_for"): "suspensionlab.studies.tune.spec",
+    ("suspensionlab.experiments", "process_pool"): "suspensionlab.infra.parallel",
+}
+
+
+def _forwarding(name: str, target: ModuleType, package: bool) -> ModuleType:
+    """A module of the old name that gives the new module's attributes, and the names that
+    moved elsewhere (with a warning naming their new module)."""
+    stub = ModuleType(name, target.__doc__)
+    if package:
+        stub.__path__ = []
+
+    def __getattr__(attr: str):
+        home = MOVED_NAMES.get((name, attr))
+        if home is not None:
+            warnings.warn(f"{name}.{attr} moved to {home}.{attr}", DeprecationWarning,
+                          stacklevel=2)
+            return getattr(importlib.import_module(home), attr)
+        if package:
+            try:
+                return importlib.import_module(f"{name}.{attr}")
+            except ModuleNotFoundError:
+                pass
+        return getattr(target, attr)
+
+    def __dir__() -> list[str]:
+        return sorted(set(dir(target)) | {a for m, a in MOVED_NAMES if m == name})
+
+    stub.__getattr__ = __getattr__  # type: ignore[method-assign]
+    stub.__dir__ = __dir__  # type: ignore[method-assign]
+    return stub
+
+
 class _Alias(importlib.abc.Loader):
     def __init__(self, new: str) -> None:
         self.new = new
@@ -69,22 +118,14 @@ class _Alias(importlib.abc.Loader):
         warnings.warn(f"{spec.name} moved to {self.new}; the old path goes in the next "
                       "release", DeprecationWarning, stacklevel=2)
         target = importlib.import_module(self.new)
-        if spec.submodule_search_locations is None:
+        package = spec.submodule_search_locations is not None
+        if not package and not any(m == spec.name for m, _ in MOVED_NAMES):
             self.spec = target.__spec__
-            return target
-        # an old package: a stub of its own, whose children are aliases too, so that the
-        # import system's setattr(parent, child) never lands on the new package
-        stub = ModuleType(spec.name, target.__doc__)
-        stub.__path__ = []
-
-        def __getattr__(name: str):
-            try:
-                return importlib.import_module(f"{spec.name}.{name}")
-            except ModuleNotFoundError:
-                return getattr(target, name)
-
-        stub.__getattr__ = __getattr__  # type: ignore[method-assign]
-        return stub
+            return target  # the same module object under its old name
+        # an old package (its children are aliases too: the import system's
+        # setattr(parent, child) must not land on the new package), or a module some of
+        # whose names moved elsewhere: a forwarding module of the old name
+        return _forwarding(spec.name, target, package)
 
     def exec_module(self, module: ModuleType) -> None:
         """Nothing to run: the module was imported at its new place. The import system has

@@ -70,7 +70,11 @@ def gain(default: float, unit: str, low: float, high: float, description: str = 
     pydantic.fields.FieldInfo
         The field, for a class body of a :class:`GainSet` subclass.
     """
-    if not (math.isfinite(low) and math.isfinite(high) and low <= default <= high):
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise GainError(f"gain range [{low}, {high}] must be finite")
+    if low > high:
+        raise GainError(f"gain range [{low}, {high}]: low must not exceed high")
+    if not low <= default <= high:
         raise GainError(f"gain default {default!r} must lie in its range [{low}, {high}]")
     return Field(default, ge=low, le=high, description=description,
                  json_schema_extra={"unit": unit})

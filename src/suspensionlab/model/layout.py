@@ -1,7 +1,8 @@
 """Flat float64 layouts that carry parameters into the compiled code.
 
 Numba reads module-level integers as compile-time constants, so indexing ``p[MS]`` costs
-nothing. :func:`pack` is the one place a :class:`~suspensionlab.params.Params` becomes a vector.
+nothing. :func:`pack` is the one place a :class:`~suspensionlab.model.params.Params` becomes a
+vector.
 """
 
 from __future__ import annotations

@@ -266,8 +266,8 @@ def _outputs_on_grid(t_out, X, p, road, n_outputs):
 
 def bind_dopri5(template, name: str, rhs, cache: bool = True, **bindings):
     """``template`` (:func:`_dopri5`, or a kernel built on its step such as the switching
-    kernel of :mod:`suspensionlab.rosenbrock`) compiled with RHS and the DP5(4) stages bound
-    to ``rhs``; ``cache=False`` for a right-hand side outside the package (a test's)."""
+    kernel of :mod:`suspensionlab.numerics.rosenbrock`) compiled with RHS and the DP5(4) stages
+    bound to ``rhs``; ``cache=False`` for a right-hand side outside the package (a test's)."""
     stages = specialise(dp5_stages, f"dp5_stages_{name}", cache=cache, inline=True, RHS=rhs)
     return specialise(template, f"{template.__name__.lstrip('_')}_{name}", cache=cache,
                       RHS=rhs, DP5_STAGES=stages, **bindings)

@@ -17,9 +17,9 @@ holds for any matrix W in place of the Jacobian. That is what makes it cheap her
   eq. 7.25): (I / (h gamma) - W) u_i = f(t + alpha_i h, x + sum a_ij u_j) + sum c_ij u_j / h,
   so W is never multiplied by a vector; one LU (partial pivoting, written out below) per step.
 
-The contracts are the engine's (:mod:`suspensionlab.engine`): steps land exactly on the road's
-breakpoints, are at most ``h_max``, the state is written on the output grid (here by the cubic
-Hermite interpolant of x and f at both ends of the step, third order like the method), and the
+The contracts are the engine's (:mod:`suspensionlab.numerics.engine`): steps land exactly on the
+road's breakpoints, are at most ``h_max``, the state is written on the output grid (here by the
+cubic Hermite interpolant of x and f at both ends of the step, third order like the method), and the
 statuses are OK, NONFINITE, UNDERFLOW and TOO_MANY. All scratch is allocated before the loop.
 
 ``simulate(method="rosenbrock")`` and ``simulate_batch(method="rosenbrock")`` use

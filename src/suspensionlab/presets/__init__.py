@@ -3,7 +3,7 @@
 A preset is a pair of files in this folder:
 
 - ``NAME.toml``: an ordinary parameter-override file, exactly what ``--params FILE`` takes
-  (:func:`suspensionlab.params.load_params`: top-level keys or one ``[params]`` table);
+  (:func:`suspensionlab.model.params.load_params`: top-level keys or one ``[params]`` table);
 - ``NAME.json``: its provenance, a JSON object with at least the keys of
   :data:`PROVENANCE_KEYS` (``spec``, ``seed``, ``study``, ``commit``, ``date``, ``figures``;
   ``null`` where a key does not apply, e.g. a preset that no study produced), and optionally
@@ -14,7 +14,7 @@ letters, digits, ``-`` and ``_`` (no dot, no path separator), so that it can nev
 as a file path (see :func:`resolve`).
 
 Shipped: ``paper``, the paper's Table 2 gains (the defaults of
-:class:`~suspensionlab.params.Params`).
+:class:`~suspensionlab.model.params.Params`).
 
 >>> from suspensionlab import presets
 >>> "paper" in presets.names()
@@ -111,7 +111,7 @@ def load(name: str) -> Params:
 
     Examples
     --------
-    >>> from suspensionlab.params import Params
+    >>> from suspensionlab.model.params import Params
     >>> load("paper") == Params()
     True
     """

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -35,9 +35,6 @@ from .iso import (
     speed_value,
 )
 from .profile import Road, case, flat, sinusoid
-
-if TYPE_CHECKING:
-    from .profile import Road
 
 #: The end time (s) of a row that lasts "for ever" (as ``road.sinusoid``).
 FOREVER = 1e9

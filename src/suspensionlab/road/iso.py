@@ -21,15 +21,11 @@ order, and the bin integral makes sum a_i^2 / 2 equal the integral of Gd over th
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..infra.checks import check_count, check_range
 from .profile import Road
-
-if TYPE_CHECKING:
-    from .profile import Road
 
 #: Reference spatial frequency (cycles/m).
 N0 = 0.1

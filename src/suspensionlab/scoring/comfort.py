@@ -34,7 +34,7 @@ Every function takes the acceleration ``a`` (m/s^2, 1-D) and its sample rate ``f
 ``weighting`` is one of :data:`NAMES` or ``None`` for the unweighted signal.
 
 >>> import numpy as np
->>> from suspensionlab.comfort import evaluate, weighting
+>>> from suspensionlab.scoring.comfort import evaluate, weighting
 >>> round(float(abs(weighting("Wk", 10 ** 0.8))), 3)  # ISO 8041-1 Table B.8, band 6.31 Hz
 1.054
 >>> t = np.arange(20_000) / 1000.0                      # 20 s at 1 kHz

@@ -1,9 +1,9 @@
 """The arena's scores of one run: what a ride engineer reads off a road test.
 
-Every score is computed over the whole record of a :class:`~suspensionlab.results.Result`
+Every score is computed over the whole record of a :class:`~suspensionlab.sim.results.Result`
 (from rest at t = 0 to t_end), on its uniform output grid:
 
-Comfort (ISO 2631-1, :mod:`suspensionlab.comfort`) of the body acceleration ``as`` (m/s^2):
+Comfort (ISO 2631-1, :mod:`suspensionlab.scoring.comfort`) of the body acceleration ``as`` (m/s^2):
     ``aw_rms`` (Wk-weighted r.m.s., m/s^2), ``vdv`` (m/s^1.75), ``mtvv`` (1 s running r.m.s.,
     m/s^2; NaN for a record shorter than 1 s), ``crest_factor`` (-), and the unweighted
     ``rms_accel`` of the metric dict.
@@ -52,7 +52,7 @@ SCORE_LABELS = {"aw_rms": "Wk r.m.s. (m/s^2)", "vdv": "VDV (m/s^1.75)", "mtvv": 
 
 
 def valve_flow(av: np.ndarray, pl: np.ndarray, prm) -> np.ndarray:
-    """Q (m^3/s) of eq. 9 as the plant computes it (:func:`suspensionlab.plant.valve_flow`).
+    """Q (m^3/s) of eq. 9 as the plant computes it (:func:`suspensionlab.model.plant.valve_flow`).
 
     Parameters
     ----------

@@ -27,7 +27,7 @@ def jacobian(system: str, params: Params | dict | None = None, x: np.ndarray | N
     system : {"passive", "nac", "annc", ...}
         The system's name (``suspensionlab.sim.systems.get_system``).
     params : Params, dict of overrides or path to a TOML file, optional
-        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+        As :func:`suspensionlab.sim.simulate` takes them (default: the calibrated defaults).
     x : ndarray, optional
         The state (SI units, the system's ``state_names``) to linearise at (default: static
         equilibrium).
@@ -70,9 +70,16 @@ def closed_loop_eigenvalues(system: str, params: Params | dict | None = None) ->
     system : {"passive", "nac", "annc", ...}
         The system's name (``suspensionlab.sim.systems.get_system``).
     params : Params, dict of overrides or path to a TOML file, optional
-        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+        As :func:`suspensionlab.sim.simulate` takes them (default: the calibrated defaults).
     """
-    ev = np.linalg.eigvals(jacobian(system, params))
+    J = jacobian(system, params)
+    if not np.all(np.isfinite(J)):
+        bad = sorted({int(i) for i in np.argwhere(~np.isfinite(J))[:, 0]})
+        raise ValueError(
+            f"{system}: the loop linearised at rest is not finite (the rates of states "
+            f"{bad} are NaN or inf): does the law compute with a signal it does not declare "
+            "in measures (those reach it as NaN)?")
+    ev = np.linalg.eigvals(J)
     return ev[np.argsort(-np.abs(ev))]
 
 
@@ -84,7 +91,7 @@ def fastest_mode(system: str, params: Params | dict | None = None) -> tuple[floa
     system : {"passive", "nac", "annc", ...}
         The system's name (``suspensionlab.sim.systems.get_system``).
     params : Params, dict of overrides or path to a TOML file, optional
-        As :func:`suspensionlab.simulate` takes them (default: the calibrated defaults).
+        As :func:`suspensionlab.sim.simulate` takes them (default: the calibrated defaults).
     """
     ev = closed_loop_eigenvalues(system, params)
     osc = ev[np.abs(ev.imag) > 1e-9]

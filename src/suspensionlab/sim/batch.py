@@ -1,10 +1,10 @@
 """Many parameter variants through the same compiled engine, in parallel (Numba ``prange``,
 adaptive steps for each variant): ``simulate_batch``.
 
-Each variant is integrated exactly as :func:`suspensionlab.simulate` integrates it (the same
+Each variant is integrated exactly as :func:`suspensionlab.sim.simulate` integrates it (the same
 compiled DP5(4) of its system), the eight signals the metrics need are kept on the output grid,
-and the metrics are computed by the one definition in :mod:`suspensionlab.metrics`. Memory is
-bounded by processing the variants in blocks.
+and the metrics are computed by the one definition in :mod:`suspensionlab.scoring.metrics`.
+Memory is bounded by processing the variants in blocks.
 """
 
 from __future__ import annotations
@@ -188,7 +188,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
                    method: str = "dopri5"):
     """Run N parameter variants of one system on one road; one metrics row per variant.
 
-    The arguments are checked as :func:`suspensionlab.simulate` checks them (the same
+    The arguments are checked as :func:`suspensionlab.sim.simulate` checks them (the same
     messages): a bool or a string is never a number, ``t_end``, ``dt_out``, ``rtol`` and
     ``max_step`` must be finite and > 0, ``dt_out <= t_end``, rtol in [1e-13, 0.1].
 
@@ -199,14 +199,14 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
         Parameter overrides, one dict (or row) per variant, on top of ``params``; at most
         :data:`MAX_VARIANTS`.
     case, road, t_end, dt_out, rtol, max_step, max_steps : as in
-        :func:`suspensionlab.simulate`.
+        :func:`suspensionlab.sim.simulate`.
     block : int
         Most variants integrated together (bounds the memory of the kept signals; lowered
         further so that a block stays within :data:`MAX_BATCH_BYTES`).
     threads : int, optional
         Numba threads (default: all cores).
     method : {"dopri5", "rosenbrock", "auto"}
-        The integrator, as in :func:`suspensionlab.simulate`. Each variant's row is
+        The integrator, as in :func:`suspensionlab.sim.simulate`. Each variant's row is
         bit-identical to its single run.
     params : Params, dict of overrides or path to a TOML file, optional
         The base every variant overrides (default: the calibrated defaults).
@@ -216,7 +216,7 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
     pandas.DataFrame
         One column per parameter any variant overrides, holding the value each variant
         used (the base value where it did not override it), ``status`` ("ok" or why it
-        stopped), ``t_stop``, ``steps`` and every metric key of :mod:`suspensionlab.metrics`
+        stopped), ``t_stop``, ``steps`` and every metric key of :mod:`suspensionlab.scoring.metrics`
         (interval lists are kept as lists, with their total duration in ``<name>_s``).
 
     Raises

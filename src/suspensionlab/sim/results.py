@@ -96,7 +96,7 @@ class SignalAccess:
 class Result(SignalAccess):
     """The time series of one run on a uniform output grid, with its inputs and metrics.
 
-    Built by :func:`suspensionlab.simulate` (and ``simulate_sampled``); not meant to be
+    Built by :func:`suspensionlab.sim.simulate` (and ``simulate_sampled``); not meant to be
     built by hand. A signal is read as ``res["xs"]`` or ``res.xs``.
 
     Attributes
@@ -125,12 +125,12 @@ class Result(SignalAccess):
     columns : tuple of str
         Every column of :meth:`to_dataframe`.
     metrics : dict
-        The metric dict (:mod:`suspensionlab.metrics`; units in ``METRIC_UNITS``).
+        The metric dict (:mod:`suspensionlab.scoring.metrics`; units in ``METRIC_UNITS``).
     compensation_windows : list of float
         Compensation (%) per road window.
     limit_cycle : LimitCycle
         Whether the valve current keeps oscillating once the road input is over
-        (:func:`suspensionlab.metrics.detect_limit_cycle`); true when detected.
+        (:func:`suspensionlab.scoring.metrics.detect_limit_cycle`); true when detected.
 
     Examples
     --------
@@ -163,7 +163,7 @@ class Result(SignalAccess):
 
     @cached_property
     def metrics(self) -> dict[str, Any]:
-        """The metric dict (see :mod:`suspensionlab.metrics` for the definitions)."""
+        """The metric dict (see :mod:`suspensionlab.scoring.metrics` for the definitions)."""
         return _metrics.compute(self.t, self.signals, self.params.W, self.params.ST_C,
                                 self.params.ST_E, self.road.amplitude_windows())
 

@@ -12,12 +12,12 @@ through a zero-order hold.
 With the paper's gains the NAC loop has a lightly damped 8.1 krad/s mode that a zero-order
 hold destabilises below about 80 kHz (docs/numerics.md, "Sampled-data NAC"): the valve current
 then limit-cycles at amperes while the body barely moves. Every run is checked for it
-(:func:`suspensionlab.metrics.detect_limit_cycle`, ``Result.limit_cycle``), and a run that
+(:func:`suspensionlab.scoring.metrics.detect_limit_cycle`, ``Result.limit_cycle``), and a run that
 limit-cycles emits a RuntimeWarning.
 
 :class:`DiscreteNAC` is the NAC as a controller a user can take out of the simulator:
 
->>> from suspensionlab.discrete import DiscreteNAC
+>>> from suspensionlab.sim.sampled import DiscreteNAC
 >>> ctrl = DiscreteNAC()
 >>> u_mA = ctrl.step(dict(xs=0, vs=0, xu=0, vu=0, PL=0, Av=0, xr=0, vr=0), dt=1e-4)
 """
@@ -394,7 +394,7 @@ class DiscreteNAC:
 _UNSET = object()
 #: With a rated valve, a current that keeps oscillating after the road by more than this
 #: share of the rating (r.m.s.) is a limit cycle; the 1 mA floor of
-#: :data:`suspensionlab.metrics.LIMIT_CYCLE_THRESHOLD_MA` is 27 % of a 3.73 mA rating.
+#: :data:`suspensionlab.scoring.metrics.LIMIT_CYCLE_THRESHOLD_MA` is 27 % of a 3.73 mA rating.
 LIMIT_CYCLE_SHARE_OF_RATING = 0.05
 
 
@@ -503,7 +503,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     Result
         System "<system>_sampled" on the output grid, with the system's columns ("u" is the
         current the valve received) and :data:`HW_OUTPUTS`. ``res.limit_cycle`` holds the
-        limit-cycle test (:func:`suspensionlab.metrics.detect_limit_cycle`) on the applied
+        limit-cycle test (:func:`suspensionlab.scoring.metrics.detect_limit_cycle`) on the applied
         current at every sample; ``res.diagnostics`` has "hardware" (the options),
         "rate_hz", "u_peak_sampled_mA" and "u_cmd_peak_mA" (peaks over every sample).
 
@@ -618,8 +618,11 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
                               float(tf), dict(zip(sysm.state_names[:N_PLANT],
                                                   map(float, xf))),
-                              hint="a loop designed in continuous time may need a faster rate "
-                              "or slower gains (docs/hardware.md)")
+                              hint=("the law returned NaN or inf at the first sample: does it "
+                                    "compute with a signal it does not declare in measures "
+                                    "(those reach it as NaN)?" if float(tf) == 0.0 else
+                                    "a loop designed in continuous time may need a faster "
+                                    "rate or slower gains (docs/hardware.md)"))
     t_out = np.arange(n_out * sub + 1) * (period * every / sub)
     lc = detect_limit_cycle(np.arange(n) * period, u_all,
                             road_input_end(rd.breakpoints(np.inf)),

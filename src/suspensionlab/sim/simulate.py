@@ -1,5 +1,5 @@
 """One run of the quarter car: ``simulate_quarter(system, case=..., road=..., params=...)``,
-what :func:`suspensionlab.simulate` runs with ``vehicle="quarter"``.
+what :func:`suspensionlab.sim.simulate` runs with ``vehicle="quarter"``.
 
 Every argument is checked before any work starts: wrong types (a bool or a string is never a
 number), out-of-range values, and runs too large to finish (memory of the output grid, number
@@ -54,7 +54,7 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
                      backend: Literal["numba", "scipy"] = "numba",
                      scipy_method: str | None = None, max_steps: int = 10_000_000,
                      x0: dict[str, float] | None = None) -> Result:
-    """Simulate one system on one road: the quarter car (``suspensionlab.simulate`` with
+    """Simulate one system on one road: the quarter car (``suspensionlab.sim.simulate`` with
     ``vehicle="quarter"``).
 
     Every argument is checked before the run starts. Numbers may be Python or NumPy ints
@@ -73,12 +73,12 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     t_end : float
         Final time, s, > 0. The output grid ends at the multiple of ``dt_out`` nearest to it.
     params : Params, dict of overrides, or path to a TOML file, optional
-        Default: the calibrated defaults of :class:`~suspensionlab.params.Params`.
+        Default: the calibrated defaults of :class:`~suspensionlab.model.params.Params`.
     dt_out : float
         Output grid spacing, s, in (0, t_end].
     method : {"dopri5", "rk4", "rosenbrock", "auto"}
         Adaptive Dormand-Prince 5(4) (default), classical RK4 with the fixed step ``dt``,
-        the L-stable Rosenbrock-W method ROS34PW2 (:mod:`suspensionlab.rosenbrock`, for
+        the L-stable Rosenbrock-W method ROS34PW2 (:mod:`suspensionlab.numerics.rosenbrock`, for
         stiff loops), or ``"auto"``: DP5(4) that switches to ROS34PW2 wherever it is held
         at its stability limit by the loop's fastest mode, and back (docs/numerics.md).
     rtol : float

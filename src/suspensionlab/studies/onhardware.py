@@ -6,8 +6,8 @@ The targets (issue "A NAC that real hardware can run"), each checked at the pres
 loop (:meth:`suspensionlab.hardware.Hardware.ecu` at 1 kHz: one sample of delay, the rated
 current, realistic noise, 12-bit converters, the Kalman estimator):
 
-- ``H-no-lc``: no limit cycle (:func:`suspensionlab.metrics.detect_limit_cycle` with the
-  threshold :func:`suspensionlab.discrete.limit_cycle_threshold_mA`, 5 % of the rating) on
+- ``H-no-lc``: no limit cycle (:func:`suspensionlab.scoring.metrics.detect_limit_cycle` with the
+  threshold :func:`suspensionlab.sim.sampled.limit_cycle_threshold_mA`, 5 % of the rating) on
   Cases 1-4;
 - ``H-current``: peak commanded valve current, over every sample, within the rating on
   Cases 1-4 (the applied current is clipped at the rating by the driver, so it cannot fail);

@@ -29,15 +29,15 @@ The controller keeps its design parameters; only the plant is the variant
 (``simulate_sampled(system, params=design, plant_params=variant, hardware=...)``). Every
 entry runs on the same variants, the same roads and the same noise seeds (common random
 numbers), so that the difference between two entries is not sampling noise. With
-``hardware=None`` the run is continuous (:func:`suspensionlab.simulate`), which has no
+``hardware=None`` the run is continuous (:func:`suspensionlab.sim.simulate`), which has no
 plant/design split: the controller is then designed on the true plant (its design model
 uses ``ms``, ``beta_e`` and ``Ps``; ``Ku`` and friction are the plant's alone), which makes
 the continuous sweep an optimistic reference, not a robustness test of a fixed design.
 
 Events per run: ``liftoff`` (time in the air > 0), ``travel_limit`` (travel use >= 1:
-ST reached ST_C or ST_E), ``limit_cycle`` (:func:`suspensionlab.metrics.detect_limit_cycle`
+ST reached ST_C or ST_E), ``limit_cycle`` (:func:`suspensionlab.scoring.metrics.detect_limit_cycle`
 on the applied current at every sample) and ``diverged`` (a
-:class:`~suspensionlab.results.SimulationError`). The limit-cycle test needs a quiet tail
+:class:`~suspensionlab.sim.results.SimulationError`). The limit-cycle test needs a quiet tail
 after the road input (an event road, or a Case): on a road whose input lasts the whole run
 (an ISO 8608 road of the run's length) it is not assessed, and ``limit_cycle`` is missing
 (NA), not False.
@@ -369,22 +369,22 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
     ----------
     entries : list of (label, system, design Params)
         The controllers compared: a unique label, a system of
-        :data:`suspensionlab.systems.SYSTEMS` and the parameters it is designed with (a
+        :data:`suspensionlab.sim.systems.SYSTEMS` and the parameters it is designed with (a
         Params, a dict of overrides or a TOML path).
     roads : list of str or comma-separated str
-        Road specs (:func:`suspensionlab.events.parse_road_spec`); a seeded road without its
+        Road specs (:func:`suspensionlab.road.parse_road_spec`); a seeded road without its
         own ``:seed=`` uses seed 0, the same for every variant.
     n : int
         Number of variants (ignored with ``plants``).
     seed : int
         Seed of the variants and of the sensor noise (:func:`noise_seed`).
     hardware : Hardware, profile name, dict or None
-        The loop (:func:`suspensionlab.discrete.simulate_sampled`); default the 1 kHz ECU.
+        The loop (:func:`suspensionlab.sim.sampled.simulate_sampled`); default the 1 kHz ECU.
         None: the continuous loop, with no plant/design split (module docstring).
     workers : int
         Local processes (1: run here, in this process).
     scheduler : str, optional
-        Address of a trusted Dask scheduler to run on instead (:func:`suspensionlab.sweep.
+        Address of a trusted Dask scheduler to run on instead (:func:`suspensionlab.studies.sweep.
         connect`).
     base : Params, optional
         The nominal plant the variants are drawn around (default: the defaults).
@@ -404,7 +404,7 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
         (nullable booleans, missing for a run that did not finish; ``limit_cycle`` also
         where the test was not assessed), the variant's ms, Ku,
         beta_e, Ps and friction_scale, ``u_peak_sampled_mA`` and the scores
-        (:data:`suspensionlab.scores.SCORE_KEYS`), ordered by entry, variant and road.
+        (:data:`suspensionlab.scoring.scores.SCORE_KEYS`), ordered by entry, variant and road.
 
     Raises
     ------
@@ -584,7 +584,7 @@ def summary(df) -> Any:
     missing = sorted(need - set(df.columns))
     if missing:
         raise ValueError(f"summary: the frame lacks the column(s) {', '.join(missing)} (give "
-                         "the frame of suspensionlab.study.robustness.run)")
+                         "the frame of suspensionlab.studies.robustness.run)")
     keys = [k for k in SCORE_KEYS if k in df.columns]
     out = []
     for label in dict.fromkeys(df["label"]):

@@ -63,7 +63,7 @@ with the same spec and ``--out`` resumes:
   which sweep the folder holds and of the chunk checksums, so the sweep cannot tell whether
   the chunks are its own; delete the manifest to recompute the sweep there.
 
-The output folder follows the rule of :mod:`suspensionlab.outdir` (the sweep claims it and
+The output folder follows the rule of :mod:`suspensionlab.infra.outdir` (the sweep claims it and
 records every file it writes; other files are kept). The final table ``OUT/runs.parquet`` has
 one row per run (``run_id`` unique), sorted by run_id; ``summary.json``, ``summary.md`` and
 ``figures/`` are derived from it.
@@ -156,7 +156,7 @@ class Dist(BaseModel):
         when given; a random draw from ``values``; or every one of ``values``, crossed with the
         other grids.
     low, high : float, optional
-        Bounds, in the parameter's unit (:class:`~suspensionlab.params.Params`).
+        Bounds, in the parameter's unit (:class:`~suspensionlab.model.params.Params`).
     mean, std : float, optional
         Of the normal distribution, same unit; std > 0.
     values : list of float, optional
@@ -851,7 +851,7 @@ def run_sweep(spec_path: str | Path, out: str | Path, scheduler: str | None = No
     spec_path : str or Path
         The TOML spec (see the module docstring).
     out : str or Path
-        The output folder (claimed with :func:`suspensionlab.outdir.claim`).
+        The output folder (claimed with :func:`suspensionlab.infra.outdir.claim`).
     scheduler : str, optional
         None for a dask.distributed LocalCluster with ``workers`` worker processes,
         ``"inprocess"`` to run the chunks here one after another (no Dask), or the address
@@ -870,7 +870,7 @@ def run_sweep(spec_path: str | Path, out: str | Path, scheduler: str | None = No
     ------
     SpecError
         (and its SchedulerError, ManifestError) before any work starts: nothing is written.
-    suspensionlab.outdir.OutputDirError
+    suspensionlab.infra.outdir.OutputDirError
         ``out`` cannot be used.
     SweepFailed
         A chunk failed on the cluster; the finished chunks are kept.
@@ -1103,7 +1103,7 @@ def param_label(name: str) -> str:
     Parameters
     ----------
     name : str
-        A field of :class:`~suspensionlab.params.Params`.
+        A field of :class:`~suspensionlab.model.params.Params`.
     """
     row = next((r for r in Params.field_table() if r["name"] == name), None)
     if row is None:

@@ -8,7 +8,7 @@ by eq. V1 of docs/vehicle.md, differentiated twice::
     z_seat = z - x theta + y phi,      a_z = d2z/dt2 - x d2theta/dt2 + y d2phi/dt2    (m/s^2)
 
 ISO 2631-1:1997, for a seated person (clause 8.2.2, comfort; weightings of clause 6.4 and
-Annex A, :mod:`suspensionlab.comfort`): the vertical seat-surface acceleration is weighted
+Annex A, :mod:`suspensionlab.scoring.comfort`): the vertical seat-surface acceleration is weighted
 with Wk; the rotational accelerations on the seat surface (rad/s^2) with We: roll (r_x, about
 x) and pitch (r_y, about y). The vibration total value combines the axes by the
 root-sum-of-squares of clause 6.5 (formula (9)) with the multiplying factors k of clause
@@ -22,7 +22,7 @@ body has no longitudinal or lateral degree of freedom and the seat point is take
 height, so pitch and roll move it vertically only.)
 
 :func:`vehicle_scores` gives one full-car run the quarter car's arena score names
-(:data:`suspensionlab.scores.SCORE_KEYS`, so that the league tables work unchanged) with a
+(:data:`suspensionlab.scoring.scores.SCORE_KEYS`, so that the league tables work unchanged) with a
 vehicle meaning, and the vehicle's own keys (:data:`VEHICLE_KEYS`):
 
 - comfort (``aw_rms``, ``vdv``, ``mtvv``, ``crest_factor``, ``rms_accel``): the seat point's
@@ -169,8 +169,8 @@ def _rms(v: np.ndarray) -> float:
 
 
 def _corner_scores(res, wheel: str) -> dict[str, float]:
-    """The quarter car's road-holding, travel and energy scores (:mod:`suspensionlab.scores`,
-    same formulas) of one corner, and tire_load_min."""
+    """The quarter car's road-holding, travel and energy scores (same formulas as
+    :mod:`suspensionlab.scoring.scores`) of one corner, and tire_load_min."""
     prm = res.params.corners[CORNERS.index(wheel)]
     s = res.corner(wheel)
     W = prm.W

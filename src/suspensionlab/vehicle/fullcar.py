@@ -8,7 +8,7 @@ about y and roll phi about x, right-handed, small angles. The body point above c
     z_i = z - x_i theta + y_i phi        (theta > 0: nose down; phi > 0: left side up)
 
 Every corner is the quarter car of eqs. 1-10 with its sprung-mass coordinates (xs, vs) the
-body point's (z_i, dz_i/dt): :func:`suspensionlab.plant.plant_rhs` gives the corner's wheel,
+body point's (z_i, dz_i/dt): :func:`suspensionlab.model.plant.plant_rhs` gives the corner's wheel,
 pressure and valve rates and its body-side force ``F_i = ms_i dvs_i/dt = -F_su - F_f + Ap PL``
 (eq. 1's right-hand side), and the body sums them (eqs. V2-V4)::
 
@@ -26,7 +26,7 @@ The passive car has xu, vu per corner only (14 states).
 
 Parameter vector: a header (body mass, inertias, corner positions, the modal skyhook's force
 distribution and gains), then each corner's own packed quarter-car vector (the layout of
-:mod:`suspensionlab.layout`, with its controller's entries), so that every compiled
+:mod:`suspensionlab.model.layout`, with its controller's entries), so that every compiled
 quarter-car function and every law runs on a corner unchanged.
 """
 
@@ -197,7 +197,7 @@ def _active_core(t, ts, x, p, road, dx, wk, out, outputs):
 def corner_outputs(xs, vs, xu, xr, vr, f_dt, pc, out, o):
     """A corner's outputs out[o:o+8]: its body point xs, vs (m, m/s), the road xr, vr, F_Dt
     (eq. 4, N), the contact force W + max(F_Dt, -W) (eq. 2, N), Rh = -F_Dt / W (eq. 11) and
-    ST = xs - xu (eq. 8, m), as :func:`suspensionlab.plant.tire_outputs` for the quarter car.
+    ST = xs - xu (eq. 8, m), as :func:`suspensionlab.model.plant.tire_outputs` for the quarter car.
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Validated, immutable parameters of the full car: geometry, body inertias and four corners.
 
-Every corner is a quarter car of :class:`~suspensionlab.params.Params` (default: the paper's,
+Every corner is a quarter car of :class:`~suspensionlab.model.params.Params` (default: the paper's,
 Table 2). The body's mass is not a field: it is the sum of the corners' sprung masses, and
 the corners' positions must balance their static loads (force and moment), so that every
 corner's spring carries its own quarter car's preload ``ms_i g`` and its tire ``W_i =

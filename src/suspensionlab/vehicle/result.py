@@ -1,8 +1,8 @@
-"""The result of one full-car run: the quarter car's :class:`~suspensionlab.results.Result`
+"""The result of one full-car run: the quarter car's :class:`~suspensionlab.sim.results.Result`
 access style (``res["ST_fl"]``, ``res.t``, ``res.params``, ``res.metrics``) over body and
 per-corner columns.
 
-:class:`~suspensionlab.results.Result` cannot hold it: its metrics, columns and compensation
+:class:`~suspensionlab.sim.results.Result` cannot hold it: its metrics, columns and compensation
 are those of one corner (``xs``, ``ST``...), so the full car has its own small class.
 """
 
@@ -88,7 +88,7 @@ class FullCarResult(SignalAccess):
         return s
 
     def corner_metrics(self, wheel: str) -> dict[str, Any]:
-        """The quarter car's metric dict (:mod:`suspensionlab.metrics`) of one corner.
+        """The quarter car's metric dict (:mod:`suspensionlab.scoring.metrics`) of one corner.
 
         Parameters
         ----------

@@ -278,7 +278,7 @@ def _coherence(coherence: object, n: np.ndarray, track: float) -> np.ndarray:
 
 
 def _table(nf, amp, ph, h, m, speed, t0, name, desc) -> Road:
-    """The time road of a harmonic sum, built exactly as :func:`suspensionlab.iso8608.iso8608`
+    """The time road of a harmonic sum, built exactly as :func:`suspensionlab.road.iso8608`
     builds it (C2 cubic spline clamped to the exact end slopes, xr starting at 0)."""
     from scipy.interpolate import CubicSpline
 
@@ -296,7 +296,7 @@ def iso(road_class: str, speed: float, length: float, seed: int = 0,
         n_components: int | None = None, t0: float = 0.0) -> Road4:
     """Left and right ISO 8608 tracks, the rear wheels on the front ones' tracks later.
 
-    The left track is :func:`suspensionlab.iso8608.iso8608` with the same arguments (the
+    The left track is :func:`suspensionlab.road.iso8608` with the same arguments (the
     same samples). The right track's component i is
     ``a_i [rho_i e^{i phi_i} + sqrt(1 - rho_i^2) e^{i psi_i}]``, psi_i drawn from the seed
     ``seed + 1`` stream: its expected power is a_i^2 / 2 (the ISO spectrum) and its
@@ -306,7 +306,7 @@ def iso(road_class: str, speed: float, length: float, seed: int = 0,
     Parameters
     ----------
     road_class, speed, length, seed, n_min, n_max, n_components, t0
-        As :func:`suspensionlab.iso8608.iso8608`.
+        As :func:`suspensionlab.road.iso8608`.
     coherence : {"full", "independent", "isotropic"} or float
         The left/right model; a number is a constant rho in [0, 1].
     track : float
@@ -342,7 +342,7 @@ def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | f
               "isotropic", track: float = 1.5, wheelbase: float = 2.6,
               seed: int | None = None) -> Road4:
     """A four-wheel road from a quarter-car road spec (``case1``, ``iso:C@20``,
-    ``pothole:0.04x1.0@15``, ...; :func:`suspensionlab.events.parse_road_spec`).
+    ``pothole:0.04x1.0@15``, ...; :func:`suspensionlab.road.parse_road_spec`).
 
     ``iso`` specs give two tracks (:func:`iso`, ``wheels`` ignored); an event with a speed
     is put under ``wheels``, its rear wheels wheelbase / speed later; a Case, ``sine`` or

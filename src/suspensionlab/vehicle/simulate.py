@@ -339,7 +339,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
                   x0: dict[str, float] | None = None) -> FullCarResult:
     """Simulate the full car: ``simulate(system, vehicle="full", ...)`` lands here.
 
-    Arguments are those of :func:`suspensionlab.simulate` (checked the same way), except:
+    Arguments are those of :func:`suspensionlab.sim.simulate` (checked the same way), except:
 
     Parameters
     ----------
@@ -354,7 +354,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
     x0 : dict, optional
         Initial values of some states by name (``heave``, ``pitch_rate``, ``xu_fl``, ...).
     case, t_end, dt_out, method, rtol, atol_scale, max_step, dt, backend, scipy_method, max_steps
-        As in :func:`suspensionlab.simulate`.
+        As in :func:`suspensionlab.sim.simulate`.
 
     Returns
     -------

@@ -1,7 +1,7 @@
 """The arena on the full car: ``suspensionlab compare --vehicle full`` (docs/vehicle.md,
 section 11).
 
-Road specs are the quarter car's (:func:`suspensionlab.events.parse_road_spec`) with one
+Road specs are the quarter car's (:func:`suspensionlab.road.parse_road_spec`) with one
 more option for events and Cases, the wheels they fall under:
 
 - ``iso:C@20:len=100``: ISO 8608 left and right tracks, isotropic coherence, the rear
@@ -38,8 +38,9 @@ STEPS_PER_S = 20_000
 
 
 def run_full_job(job, params=None) -> dict[str, Any]:
-    """One full-car arena run (:class:`suspensionlab.arena.Job` with ``vehicle="full"``):
-    a row with the job, its status, :func:`~.comfort.vehicle_scores` and its step count.
+    """One full-car arena run (a :class:`suspensionlab.studies.compare.run.Job` with
+    ``vehicle="full"``): a row with the job, its status,
+    :func:`~suspensionlab.vehicle.comfort.vehicle_scores` and its step count.
 
     Parameters
     ----------

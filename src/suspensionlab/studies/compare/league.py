@@ -1,11 +1,11 @@
 """The arena's league table and figures, written by ``suspensionlab compare --out DIR``.
 
 Files (every one written atomically into a directory claimed for ``compare``,
-:mod:`suspensionlab.outdir`):
+:mod:`suspensionlab.infra.outdir`):
 
-- ``runs.csv``: one row per run (:func:`suspensionlab.arena.compare`);
+- ``runs.csv``: one row per run (:func:`suspensionlab.studies.compare.run.compare`);
 - ``league.csv``, ``league.md``, ``league.html``: mean and spread over seeds per controller,
-  road and budget (:func:`suspensionlab.arena.league`);
+  road and budget (:func:`suspensionlab.studies.compare.league.league`);
 - ``figures/relative_<budget>.png|svg``: bars of the main scores relative to passive;
 - ``figures/psd.png|svg``: the PSD of the body acceleration on an ISO road, with |Wk|;
 - ``figures/transmissibility.png|svg``: road to body acceleration and road to tire load;

@@ -2,7 +2,7 @@
 same roads and the same scores.
 
 :func:`compare` runs each controller on each road (seeded roads once per seed) under each
-valve-current budget and returns one row per run: the scores of :mod:`suspensionlab.scores`
+valve-current budget and returns one row per run: the scores of :mod:`suspensionlab.scoring.scores`
 and the run's status. :func:`league` folds the seeds into mean and spread.
 
 Budgets (the fairness rule): every controller makes its force through the same servovalve and
@@ -66,7 +66,7 @@ class Job:
     seed: int
     budget: str
     t_end: float
-    vehicle: str = "quarter"  # or "full": the full car (suspensionlab.vehicle.arena)
+    vehicle: str = "quarter"  # or "full": the full car (suspensionlab.studies.compare.full)
 
 
 #: the vehicles of the arena ("quarter" is the default)
@@ -189,9 +189,9 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
     Parameters
     ----------
     controllers : list of str or comma-separated str
-        Systems of :data:`suspensionlab.systems.SYSTEMS` (``"passive"`` included).
+        Systems of :data:`suspensionlab.sim.systems.SYSTEMS` (``"passive"`` included).
     roads : list of str or comma-separated str
-        Road specs of :func:`suspensionlab.events.parse_road_spec` (``case2``, ``iso:C@20``,
+        Road specs of :func:`suspensionlab.road.parse_road_spec` (``case2``, ``iso:C@20``,
         ``bump:0.05x2.5@20``, ...).
     seeds : int
         Seeds 0 .. seeds-1 of every seeded road (ISO 8608) without its own ``:seed=``.
@@ -215,7 +215,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
     -------
     pandas.DataFrame
         controller, road, seed, budget, t_end_s, status, detail and the scores
-        (:data:`suspensionlab.scores.SCORE_KEYS`), in the order of the plan.
+        (:data:`suspensionlab.scoring.scores.SCORE_KEYS`), in the order of the plan.
 
     Examples
     --------

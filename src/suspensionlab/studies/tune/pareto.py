@@ -1,6 +1,6 @@
-"""The results of a tuning study (:mod:`suspensionlab.study.tune`): the trials table, the
+"""The results of a tuning study (:mod:`suspensionlab.studies.tune.study`): the trials table, the
 Pareto front, its figure, the Markdown and HTML summary and the parameter files, every one
-written atomically into the study's directory (:mod:`suspensionlab.outdir`).
+written atomically into the study's directory (:mod:`suspensionlab.infra.outdir`).
 
 >>> import pandas as pd
 >>> df = pd.DataFrame({"number": [0, 1, 2], "feasible": [True, True, True],

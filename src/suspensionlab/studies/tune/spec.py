@@ -16,7 +16,7 @@
     log = true
 
     [roads]
-    specs = ["case1", "case3", "iso:C@20:len=100"]   # suspensionlab.events road specs
+    specs = ["case1", "case3", "iso:C@20:len=100"]   # suspensionlab.road.events road specs
     seeds = [0, 1]             # ISO roads run once per seed; the others with seeds[0]
     no_liftoff = ["case1", "case3"]                   # default: case1, case3, case4 given
     [roads.t_end]              # s, per road; default the arena's (3 s, length / speed, ...)
@@ -128,7 +128,7 @@ class ParamRange(_Strict):
     Parameters
     ----------
     low, high : float
-        The range of a tuned :class:`~suspensionlab.params.Params` field, in its unit.
+        The range of a tuned :class:`~suspensionlab.model.params.Params` field, in its unit.
     log : bool
         Sample on a log scale (then low > 0).
     """
@@ -504,7 +504,7 @@ _NONE_WORDS = ("none", "unlimited", "off")
 
 def hardware_for(spec: TuneSpec, prm: Params):
     """The :class:`~suspensionlab.hardware.Hardware` of ``spec`` for parameters ``prm``
-    (``u_max_mA = "rated"`` is :func:`suspensionlab.arena.rated_current_mA` of ``prm``).
+    (``u_max_mA = "rated"`` is :func:`suspensionlab.model.valve.rated_current_mA` of ``prm``).
 
     Raises SpecError naming ``hardware.<field>``.
 

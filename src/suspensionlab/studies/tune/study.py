@@ -1,5 +1,5 @@
 """``suspensionlab tune``: multi-objective tuning of a controller over the sampled hardware
-loop (:func:`suspensionlab.discrete.simulate_sampled`), with Optuna.
+loop (:func:`suspensionlab.sim.sampled.simulate_sampled`), with Optuna.
 
 A trial is one parameter set. It runs the controller on every road of the spec (ISO roads once
 per seed) through the hardware loop of ``[hardware]`` and yields
@@ -12,8 +12,8 @@ per seed) through the hardware loop of ``[hardware]`` and yields
   max |PL| / Ps - 1, ``travel`` = max travel use - 1, ``liftoff`` = time in the air (s)
   summed over the no-liftoff roads,
   ``limit_cycle`` = the late-half r.m.s. of the commanded current over the detection
-  threshold where :func:`suspensionlab.metrics.detect_limit_cycle` finds a limit cycle in the
-  applied current (0 where it does not),
+  threshold where :func:`suspensionlab.scoring.metrics.detect_limit_cycle` finds a limit cycle in
+  the applied current (0 where it does not),
   ``diverged`` = 1 if a run diverged or was refused (its reason is kept), else 0.
 
 The evaluation is deterministic given the parameters: roads and sensor noise are seeded.
@@ -24,7 +24,7 @@ under their own number, and new trials are asked until ``study.trials`` are COMP
 
 Examples
 --------
->>> from suspensionlab.study.tune import pareto
+>>> from suspensionlab.studies.tune.study import pareto
 >>> import pandas as pd
 >>> df = pd.DataFrame({"number": [0, 1, 2], "feasible": [True, True, True],
 ...                    "aw_rms": [1.0, 0.5, 0.9], "travel_use": [0.2, 0.4, 0.5]})
@@ -464,7 +464,7 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
     ----------
     spec : TuneSpec or path of the TOML spec
     out : path
-        The output directory (:func:`suspensionlab.outdir.claim` rule, kind "tune"); holds
+        The output directory (:func:`suspensionlab.infra.outdir.claim` rule, kind "tune"); holds
         ``study.db`` and the outputs. The same ``out`` resumes the study.
     workers : int
         Trials evaluated at once (local processes; 1: in this process).
@@ -481,7 +481,7 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
     ------
     SpecError
         A bad spec (before anything is created), or ``out`` holds a different study.
-    suspensionlab.outdir.OutputDirError
+    suspensionlab.infra.outdir.OutputDirError
         ``out`` cannot be used (foreign content, another tune running on it).
     TuneFailed
         A worker crashed or a write failed; the finished trials are kept, rerun to resume.
