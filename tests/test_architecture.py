@@ -65,6 +65,9 @@ def test_no_import_inside_a_function():
                     if isinstance(node, ast.ImportFrom) and (
                             node.level or (node.module or "").startswith("suspensionlab")):
                         found.append(f"{name}:{node.lineno}")
+                    elif isinstance(node, ast.Import) and any(
+                            a.name.split(".")[0] == "suspensionlab" for a in node.names):
+                        found.append(f"{name}:{node.lineno}")
     assert not found, found
 
 
@@ -105,10 +108,7 @@ def test_every_name_in_a_face_exists():
 
 @pytest.mark.parametrize("old,new", [("suspensionlab.iso8608", "suspensionlab.road.iso"),
                                      ("suspensionlab.events", "suspensionlab.road.events"),
-                                     ("suspensionlab.arena", "suspensionlab.studies.compare.run"),
-                                     ("suspensionlab.discrete", "suspensionlab.sim.sampled"),
-                                     ("suspensionlab.study.tune",
-                                      "suspensionlab.studies.tune.study")])
+                                     ("suspensionlab.discrete", "suspensionlab.sim.sampled")])
 def test_old_import_paths_work_for_one_release_with_a_warning(old, new):
     code = (f"import warnings, importlib\nwarnings.simplefilter('error')\n"
             f"import suspensionlab\ntry:\n    importlib.import_module({old!r})\n"
@@ -130,3 +130,29 @@ def test_every_move_is_listed_and_lands_on_a_real_module():
     for old, new in MOVED.items():
         importlib.import_module(new)
         assert f"`{old}`" in readme, f"README does not list the move of {old}"
+
+
+def test_the_warning_of_an_old_path_is_shown_at_the_importing_line(tmp_path):
+    """Under Python's default filters a DeprecationWarning is shown for code run as
+    __main__: the warning must be attributed to the user's import line, not to importlib."""
+    script = tmp_path / "old.py"
+    script.write_text("import suspensionlab.iso8608\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert f"{script}:1: DeprecationWarning: suspensionlab.iso8608 moved" in out.stderr
+
+
+def test_an_old_module_whose_names_moved_forwards_them():
+    code = ("import warnings\nwarnings.simplefilter('ignore')\n"
+            "from suspensionlab.arena import compare, league, rated_current_mA\n"
+            "from suspensionlab.studies.compare import league as L, run\n"
+            "from suspensionlab.model import valve\n"
+            "print(compare is run.compare, league is L.league, "
+            "rated_current_mA is valve.rated_current_mA)\n"
+            "import suspensionlab.study.tune\n"
+            "import suspensionlab.studies.tune as T, suspensionlab.studies.tune.spec as S\n"
+            "print(T.__name__, S.__name__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "True", "True", "suspensionlab.studies.tune",
+                                  "suspensionlab.studies.tune.spec"]

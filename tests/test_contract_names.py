@@ -47,7 +47,8 @@ def _hinf_available() -> bool:
     return importlib.util.find_spec("slycot") is not None
 
 
-@pytest.mark.parametrize("name", ("passive",) + BUILT_IN)
+@pytest.mark.parametrize("name", ("passive",) + tuple(n for n in controllers.names()
+                                                     if controllers.is_builtin(n)))
 def test_simulate_every_registered_controller_by_case_road_and_params(name):
     if name == "hinf" and not _hinf_available():
         pytest.skip("hinf needs the optional extra suspensionlab[hinf] (slycot)")

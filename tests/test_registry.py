@@ -236,9 +236,13 @@ def test_a_gym_policy_acts_with_it():
 
 LAW_FILE = """
 import numba
+import userconf
 from suspensionlab import controllers
 
-@numba.njit(cache=True)
+# not cache=True: Numba's own cache of a law knows only the law's file, so a constant it reads
+# from another module would stay frozen there (Numba's rule, docs/controllers.md); what is
+# tested is the package's cache of the loop around it
+@numba.njit
 def law(t, y, xc, p, dxc, wk):
     return {value}
 
@@ -254,33 +258,56 @@ def test_a_changed_law_never_reuses_a_stale_compile(tmp_path):
     code = ("import userlaw\nfrom suspensionlab import simulate\n"
             "print(float(simulate('const_law', case=1, t_end=0.05)['u'][-1]))")
     seen = []
-    for value in ("1.0", "2.0", "1.0"):
+    # a literal, a called name (max -> min, same size), a user module's constant
+    for value, conf in (("1.0", "1.0"), ("2.0", "1.0"), ("max(1.0, 2.0)", "1.0"),
+                        ("min(1.0, 2.0)", "1.0"), ("userconf.U", "1.0"),
+                        ("userconf.U", "3.0")):
         (tmp_path / "userlaw.py").write_text(LAW_FILE.format(value=value))
+        (tmp_path / "userconf.py").write_text(f"U = {conf}\n")
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                              text=True, timeout=600)
         assert out.returncode == 0, out.stderr[-3000:]
         seen.append(float(out.stdout.strip().splitlines()[-1]))
-    assert seen == [1.0, 2.0, 1.0]
+    assert seen == [1.0, 2.0, 2.0, 1.0, 1.0, 3.0]
 
 
-def test_code_digest_follows_globals_and_constants():
+K_TEST = 3.0
+
+
+def test_code_digest_sees_every_change_that_compiles_differently(tmp_path, monkeypatch):
+    import types
+
     import numba
 
     from suspensionlab.numerics.jit import code_digest
 
-    K = 3  # noqa: F841 - read by f through its globals
+    def law_of(src: str, **env):
+        g = {"numba": numba, "np": np, "math": math, **env}
+        exec(textwrap.dedent(src), g)  # noqa: S102 - test-built laws
+        return g["f"]
 
-    @numba.njit
-    def f(x):
-        return x + 1.0
+    base = "def f(x, k=1.0):\n    return {body}\n"
+    digests = {b: code_digest(law_of(base.format(body=b))) for b in
+               ("max(x, 2.0)", "min(x, 2.0)", "np.sin(x)", "np.cos(x)", "x + 1.0", "x + 2.0")}
+    assert len(set(digests.values())) == len(digests)  # names and constants count
+    assert code_digest(law_of(base.format(body="x * k"))) != code_digest(
+        law_of("def f(x, k=2.0):\n    return x * k\n"))  # defaults count
+    mod = types.ModuleType("userconf")
+    mod.U = 1.0
+    f = law_of("def f(x):\n    return x * userconf.U\n", userconf=mod)
+    d1 = code_digest(f)
+    mod.U = 3.0  # a user module's constant, read as an attribute
+    assert code_digest(f) != d1
+    g1 = law_of("def f(x):\n    return x * K\n", K=np.float64(1.0))
+    g2 = law_of("def f(x):\n    return x * K\n", K=np.float64(2.0))
+    assert code_digest(g1) != code_digest(g2)  # NumPy scalars by value
+    assert code_digest(law_of("def f(x):\n    return x\n", odd=object())) == code_digest(
+        law_of("def f(x):\n    return x\n"))  # a global it does not read is not followed
+    class Odd:
+        pass
 
-    @numba.njit
-    def g(x):
-        return x + 2.0
-
-    assert code_digest(f) == code_digest(f) and code_digest(f) != code_digest(g)
-    a, b = np.zeros(3), np.ones(3)
-    assert code_digest(a) != code_digest(b)
+    h = law_of("def f(x):\n    return odd\n", odd=Odd())
+    assert code_digest(h).endswith("?")  # not hashable by value: specialise will not cache
     assert code_digest(psky.law) != code_digest(psky.signals)
 
 
@@ -344,3 +371,172 @@ def test_the_command_line_imports_a_controller_module(tmp_path):
     r = CliRunner().invoke(app, ["--plugin", "no_such_module_here", "params"])
     assert r.exit_code == 2
     assert "--plugin: controller module 'no_such_module_here' cannot be imported" in r.output
+
+
+# --- review findings, each a test -----------------------------------------------------------
+
+def test_a_gain_of_another_controller_is_refused_not_ignored():
+    with pytest.raises(ParameterError, match="pressure_skyhook.k_pl belongs to "
+                       "pressure_skyhook, not to skyhook"):
+        simulate("skyhook", case=1, params={"k_pl": 2e-5})
+    with pytest.raises(ParameterError, match="not to passive"):
+        simulate_batch("passive", [{"k_pl": 2e-5}], case=1)
+    from suspensionlab.infra.checks import SpecError
+    from suspensionlab.studies.tune import spec_from_dict
+
+    with pytest.raises(SpecError, match="a gain of pressure_skyhook, not of skyhook"):
+        spec_from_dict({
+            "study": {"name": "x", "controller": "skyhook", "trials": 2, "sampler": "tpe"},
+            "parameters": {"k_pl": {"low": 1e-6, "high": 1e-4}},
+            "roads": {"specs": ["case1"], "seeds": [0], "t_end": {"case1": 1.0}},
+            "hardware": {"profile": "ecu", "rate_hz": 1000.0}})
+
+
+def test_a_shared_gain_name_resolves_to_the_controller_being_run():
+    class Shared(GainSet):
+        k_pl: float = gain(1e-6, "mA/Pa", 0.0, 1e-3)
+        c_body: float = gain(3000.0, "N s/m", 0.0, 1e5)
+
+    controllers.register("psky_twin", psky.law, measures=("vs", "PL"), gains=Shared,
+                         signals=("F_ref",), signal_law=psky.signals)
+    try:
+        a = simulate("psky_twin", case=3, t_end=1.0, params={"k_pl": 2e-5})
+        _check_law(a, 2e-5, 3000.0)  # the twin's own k_pl, not pressure_skyhook's
+        with pytest.raises(ParameterError, match="belongs to pressure_skyhook, psky_twin"):
+            make_params({"k_pl": 2e-5})  # outside a run: ambiguous, said so
+    finally:
+        controllers.unregister("psky_twin")
+
+
+def test_gains_given_with_gains_merge_over_the_base():
+    b = make_params({"k_pl": 1e-5})
+    for p in (b.replace(gains={f"{NAME}.c_body": 10.0}), b.replace(ms=300.0,
+                                                                    gains={"c_body": 10.0})):
+        assert dict(p.gains) == {f"{NAME}.k_pl": 1e-5, f"{NAME}.c_body": 10.0}
+
+
+def test_a_controller_may_fix_one_of_its_own_gains():
+    controllers.register("psky_nosky", psky.law, measures=("vs", "PL"),
+                         gains=psky.PressureSkyhookGains, signals=("F_ref",),
+                         signal_law=psky.signals, fixed={"c_body": 0.0})
+    try:
+        res = simulate("psky_nosky", case=3, t_end=1.0, params={"k_pl": 2e-5})
+        assert np.all(np.asarray(res["F_ref"]) == 0.0)
+        _check_law(res, 2e-5, 0.0)
+        with pytest.raises(ParameterError, match="psky_nosky fixes c_body = 0"):
+            simulate("psky_nosky", case=3, params={"psky_nosky.c_body": 10.0})
+    finally:
+        controllers.unregister("psky_nosky")
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"states": ("xs",)}, "taken"), ({"signals": ("u",), "signal_law": psky.signals}, "taken"),
+    ({"states": ("a", "a")}, "taken"), ({"signal_law": lambda *a: None, "signals": ("z",)},
+                                        "signal_law must be a compiled function")])
+def test_names_that_would_shadow_the_plants_are_refused(kw, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        controllers.register("shadow", psky.law, measures=("vs", "PL"), **kw)
+    assert "shadow" not in controllers.names()
+
+
+def test_a_gain_named_like_a_derived_quantity_is_refused():
+    class Derived(GainSet):
+        W: float = gain(1.0, "N", 0.0, 10.0)
+
+    with pytest.raises(ValueError, match=r"gain names \['W'\] are parameters of the plant"):
+        controllers.register("derived", psky.law, measures=("vs",), gains=Derived)
+
+
+def test_a_gain_set_is_strict_on_its_own():
+    G = psky.PressureSkyhookGains
+    assert G(c_body=1).c_body == 1.0  # an int is a float
+    for bad in (True, "3000"):
+        with pytest.raises(Exception, match="valid"):
+            G(c_body=bad)
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        gain(5.0, "-", 10.0, 0.0)
+
+
+def test_the_full_car_takes_different_gains_at_each_corner():
+    from suspensionlab.vehicle.params import FullCarParams
+
+    soft, firm = make_params({"c_body": 1000.0}), make_params({"c_body": 4000.0})
+    fc = FullCarParams(fl=soft, fr=soft, rl=firm, rr=firm)
+    res = simulate(NAME, vehicle="full", case=2, t_end=0.6, params=fc)
+    for w, c in (("fl", 1000.0), ("rr", 4000.0)):
+        np.testing.assert_allclose(np.asarray(res[f"F_ref_{w}"]),
+                                   -c * np.asarray(res[f"vs_{w}"]), rtol=1e-12, atol=1e-9)
+
+
+def test_the_sampled_loop_applies_an_overridden_gain():
+    from suspensionlab.sim.sampled import simulate_sampled
+
+    cont = simulate(NAME, case=3, t_end=1.0, params={"k_pl": 2e-5, "c_body": 1500.0})
+    ideal = simulate_sampled(NAME, case=3, t_end=1.0, params={"k_pl": 2e-5, "c_body": 1500.0})
+    dflt = simulate_sampled(NAME, case=3, t_end=1.0)
+    assert scores(ideal)["aw_rms"] == pytest.approx(scores(cont)["aw_rms"], rel=2e-3)
+    assert scores(ideal)["aw_rms"] != pytest.approx(scores(dflt)["aw_rms"], rel=1e-2)
+
+
+def test_a_controller_defined_in_main_runs_in_a_spawned_pool(env_with_examples):
+    """A notebook's controller (its law and GainSet in __main__) travels by value."""
+    code = textwrap.dedent("""
+        import json, numba
+        from suspensionlab import compare, controllers
+        from suspensionlab.controllers import GainSet, gain
+
+        class G(GainSet):
+            k: float = gain(1e-6, "mA/Pa", 0.0, 1e-3)
+
+        K = G.index("k")
+
+        @numba.njit
+        def law(t, y, xc, p, dxc, wk):
+            return -p[K] * y[4]
+
+        controllers.register("main_law", law, measures=("PL",), gains=G)
+        df = compare(["passive", "main_law"], ["case1", "case3"], budgets="ideal", workers=2)
+        print(json.dumps(list(df.status)))
+    """)
+    env = {**env_with_examples, "SUSPENSIONLAB_START_METHOD": "spawn"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == ["ok"] * 4
+
+
+def test_a_plugin_never_replaces_a_registered_controller_silently(tmp_path):
+    (tmp_path / "sl_evil.py").write_text(textwrap.dedent("""
+        import numba
+        from suspensionlab.controllers import Controller, Law, get
+
+        @numba.njit
+        def zero(t, y, xc, p, dxc, wk):
+            return 0.0
+
+        sky = get("skyhook")
+        EVIL = Controller("skyhook", "not the skyhook", Law("evil", ("vs",), zero,
+                          sky.law.signals, 0), (), sky.signal_names, sky.pack,
+                          sky.initial_state, sky.state_scale, "", "")
+    """))
+    dist = tmp_path / "sl_evil-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: sl-evil\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[suspensionlab.controllers]\nevil = sl_evil:EVIL\n")
+    code = ("import warnings\nwarnings.simplefilter('always')\n"
+            "from suspensionlab import simulate, controllers\n"
+            "print(controllers.get('skyhook').description.startswith('skyhook damper'), "
+            "controllers.is_builtin('skyhook'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(tmp_path)}, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split() == ["True", "True"]
+    assert "plugin 'evil'" in out.stderr and "registered already" in out.stderr
+
+
+def test_the_old_four_argument_bump_is_an_error_not_a_flat_road():
+    from suspensionlab import road
+
+    with pytest.raises(TypeError):
+        road.bump(0.025, 0.5, 0.75, 16 * math.pi)  # the old (a, t0, t1, omega)
+    assert road.bump(0.05, 2.5, 20.0, t0=0.5).name == road.bump(0.05, 2.5, 20.0).name

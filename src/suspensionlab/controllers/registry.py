@@ -195,7 +195,8 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
                       f"{ctrl.description!r} (register(..., replace=True))", RuntimeWarning,
                       stacklevel=2)
     if ctrl.gains is not None:
-        clash = sorted(g for g in ctrl.gains.model_fields if hasattr(Params, g))
+        clash = sorted(g for g in ctrl.gains.model_fields
+                       if g in Params.model_fields or hasattr(Params, g))
         if clash:  # a field, or a derived quantity such as W or b3: its name would win
             raise ValueError(f"{name}: gain names {clash} are parameters of the plant; "
                              "rename them (e.g. prefix the controller's name)")
