@@ -36,10 +36,6 @@ FACES = ("suspensionlab", "suspensionlab.road", "suspensionlab.sim", "suspension
          "suspensionlab.hardware", "suspensionlab.presets", "suspensionlab.scoring",
          "suspensionlab.vehicle", "suspensionlab.studies", "suspensionlab.gym")
 
-#: Modules being rewritten on another branch while this test was written: the names they
-#: define are skipped until that work is merged. Empty this set after the merge and fix what
-#: the test then reports (the docstrings of these modules were not touched here).
-PENDING: set[str] = set()
 
 
 def _modules(name: str) -> list[str]:
@@ -172,8 +168,6 @@ def _expected(qual: str, obj) -> tuple[list[str], list[str], list[str]]:
 
 @pytest.mark.parametrize("qual, obj", CALLABLES, ids=[q for q, _ in CALLABLES])
 def test_parameters_are_documented(qual, obj):
-    if _owner(obj) in PENDING:
-        pytest.skip(f"PENDING: {_owner(obj)} is being rewritten on another branch")
     params, documented, problems = _expected(qual, obj)
     missing = [p for p in params if p not in documented]
     unknown = [d for d in documented if d not in params]
@@ -185,13 +179,8 @@ def test_parameters_are_documented(qual, obj):
 
 
 def test_the_faces_are_covered():
-    """The collection reaches every face, so an empty PENDING checks all of them."""
+    """The collection reaches every face."""
     owners = {_owner(obj) for _, obj in CALLABLES}
     for face in FACES:
         assert any(o == face or o.startswith(face + ".") for o in owners), face
     assert len(CALLABLES) > 200
-
-
-def test_pending_names_real_modules():
-    for name in PENDING:
-        assert importlib.util.find_spec(name) is not None, name

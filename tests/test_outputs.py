@@ -473,7 +473,7 @@ def test_unsafe_cache_folder_warns_once_and_compiles_without_it(tmp_path):
     shared = tmp_path / "shared"
     shared.mkdir()
     shared.chmod(0o777)
-    code = ("from suspensionlab import _jit\n"
+    code = ("from suspensionlab.numerics import jit as _jit\n"
             "f = _jit.jit(lambda x: x + 1)\n"
             "print(_jit.CACHE_DIR, type(f._cache).__name__, f(1))\n")
     env = {**os.environ, "SUSPENSIONLAB_CACHE_DIR": str(shared)}

@@ -310,12 +310,14 @@ def scale(prm: Params) -> np.ndarray:
     return s
 
 
-def _family(name: str, description: str, filtered: bool, fixed: dict, tuning: str,
-            landing: bool = True) -> None:
+def _family(name: str, description: str, filtered: bool, fixed: dict, tuning: str) -> None:
     register(Controller(name, description, LAW, STATE_NAMES, SIGNAL_NAMES,
                         lambda prm: pack(prm, filtered=filtered), start, scale,
                         source=PAPER + ", eqs. 11-50 (the model documentation, sections 3-5)",
-                        tuning=tuning, fixed=fixed, needs_tire_damping=landing),
+                        tuning=tuning, fixed=fixed,
+                        # every member integrates the landing tire's state, whose rate
+                        # (eq. 13) divides by Ct, kappa_Rh = 0 or not
+                        needs_tire_damping=True),
              builtin=True)
 
 
