@@ -1,8 +1,9 @@
 """One version's DP5(4) against another's DP5(4), ROS34PW2 and auto, in one run.
 
-    python benchmarks/compare_sources.py OLD_SRC NEW_SRC
+    python benchmarks/compare_sources.py OLD_SRC NEW_SRC [--same-method]
 
-OLD_SRC and NEW_SRC are the ``src`` folders of two checkouts (``git worktree add ../old
+With ``--same-method``, each method of NEW against the same method of OLD. OLD_SRC and NEW_SRC
+are the ``src`` folders of two checkouts (``git worktree add ../old
 <commit>``). Each figure is taken in its own process (``PYTHONPATH`` selects the version, each
 version has its own compile cache in a temporary folder), interleaved, so the ratios are
 measured on the same machine state: NAC Cases 1 and 2, 3 s, warm, best of 7, and
@@ -58,7 +59,8 @@ def run(src: str, cache: str, case: int, method: str, what: str) -> float:
 
 
 def main() -> None:
-    srcs = sys.argv[1:]
+    same = "--same-method" in sys.argv[1:]
+    srcs = [a for a in sys.argv[1:] if a != "--same-method"]
     if len(srcs) != 2 or not all(os.path.isdir(os.path.join(d, "suspensionlab")) for d in srcs):
         raise SystemExit(__doc__)
     old_src, new_src = (os.path.abspath(d) for d in srcs)
@@ -66,13 +68,25 @@ def main() -> None:
         caches = [os.path.join(tmp, name) for name in ("old", "new")]
         for d in caches:
             os.makedirs(d, mode=0o700)
-        compare(old_src, new_src, caches)
+        compare(old_src, new_src, caches, same)
 
 
-def compare(old_src: str, new_src: str, caches: list[str]) -> None:
-    """Print the table: each row the old DP5(4), then the new version's three methods."""
+def compare(old_src: str, new_src: str, caches: list[str], same: bool = False) -> None:
+    """Print the table: each row the old DP5(4), then the new version's three methods; with
+    ``same``, each method of the new version against the same method of the old one (a
+    change that must not change speed, such as a move of modules)."""
     for what in ("single", "batch"):
         for case in (1, 2):
+            if same:
+                for m in METHODS:
+                    old, new = run(old_src, caches[0], case, m, what), run(new_src, caches[1],
+                                                                            case, m, what)
+                    unit = (f"{old * 1e3:.1f} ms -> {new * 1e3:.1f} ms ({old / new:.3f}x)"
+                            if what == "single" else f"{old:.1f}/s -> {new:.1f}/s "
+                            f"({new / old:.3f}x)")
+                    print(f"Case {case}, {'3 s' if what == 'single' else 'batch of 200'}, "
+                          f"{m}: {unit}", flush=True)
+                continue
             old = run(old_src, caches[0], case, "dopri5", what)
             new = {m: run(new_src, caches[1], case, m, what) for m in METHODS}
             if what == "single":
