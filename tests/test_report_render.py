@@ -101,6 +101,27 @@ def test_headings_carry_their_anchor_in_both_renderings(tmp_path):
     assert dangling_links(d.html(tmp_path, "t")) == ["nowhere"]
 
 
+def test_contents_list_every_section_and_its_links_resolve(tmp_path):
+    """The table of contents (issue 20, item 15) names every anchored level-2 section, those
+    added after it and the embedded documents' included, in order, in both renderings."""
+    d = R.Doc()
+    d.h(1, "Report")
+    d.toc()
+    d.h(2, "Figures", "figures")
+    d.h(3, "Figure 5", "figure5")
+    d.h(2, "Claims", "claims")
+    R.add_reference_sections(d, {n: R.packaged_doc(n) for n in ("model", "errata", "claims")})
+    md = d.markdown()
+    contents = md.split("**Contents**", 1)[1].split("\n\n", 2)[1]
+    links = re.findall(r"^- \[[^]]+\]\(#([^)]+)\)$", contents, flags=re.M)
+    assert links[:2] == ["figures", "claims"] and "figure5" not in links
+    assert {"model", "errata", "claims-doc"} <= set(links)
+    assert len(links) == len(contents.strip().splitlines())
+    for html in (MDI.render(md), d.html(tmp_path, "t")):
+        assert dangling_links(html) == []
+    assert d.html(tmp_path, "t").count('<li><a href="#') == len(links)
+
+
 # --- the embedded documents -----------------------------------------------------------------
 
 def test_every_errata_entry_has_its_anchor():

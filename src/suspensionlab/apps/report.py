@@ -125,6 +125,14 @@ class Doc:
         """A Markdown document embedded as is (rendered to HTML by markdown-it)."""
         self.blocks.append(("md", text))
 
+    def toc(self) -> None:
+        """A table of contents here: a link to every anchored level-2 heading of the document,
+        the ones added after this call included."""
+        self.blocks.append(("toc",))
+
+    def _sections(self) -> list[tuple[str, str]]:
+        return [(b[2], b[3]) for b in self.blocks if b[0] == "h" and b[1] == 2 and b[3]]
+
     def markdown(self) -> str:
         out = []
         for b in self.blocks:
@@ -144,6 +152,9 @@ class Doc:
                 out.append(f"![{alt}]({b[1]})\n\n*{b[3]}* ([SVG]({b[2]}))")
             elif b[0] == "md":
                 out.append(b[1].strip("\n"))
+            elif b[0] == "toc":
+                out.append("**Contents**\n\n" + "\n".join(
+                    f"- [{text}](#{anchor})" for text, anchor in self._sections()))
         return "\n\n".join(out) + "\n"
 
     def html(self, root: Path, title: str) -> str:
@@ -169,6 +180,10 @@ class Doc:
             elif b[0] == "md":
                 md = md or _markdown_it()
                 body.append(md.render(b[1]))
+            elif b[0] == "toc":
+                items = "".join(f'<li><a href="#{html.escape(anchor)}">{_inline(text)}</a></li>'
+                                for text, anchor in self._sections())
+                body.append(f'<nav><p><strong>Contents</strong></p><ul>{items}</ul></nav>')
         css = ("body{font-family:Georgia,serif;max-width:60em;margin:2em auto;padding:0 1em;"
                "line-height:1.45}table{border-collapse:collapse;margin:1em 0;font-size:90%}"
                "td,th{border:1px solid #bbb;padding:.25em .5em;vertical-align:top}"
@@ -588,6 +603,7 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
         f"suspensionlab {__version__} on the corrected model ([the model as implemented]"
         f"(#model), [errata](#errata)): {held} of {len(claims)} claims hold "
         f"([Claims](#claims)). {mode}".rstrip())
+    d.toc()
     _reading_guide(d, prm)
     caps = _captions(runs, sweep, claim_by_id)
     d.h(2, "Figures", "figures")
