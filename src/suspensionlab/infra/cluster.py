@@ -7,19 +7,32 @@ unconditionally (dask/distributed#7207, #8136), and no setting turns them off. H
 scheduler and the workers are subclasses whose HTTP server is created but never listens, so
 the only sockets are the Dask comms (scheduler, workers, nannies) on 127.0.0.1.
 
+The cluster is also quiet and leaves nothing behind: its workers ignore Ctrl-C (the driver
+handles it: :mod:`.interrupt`), they get time to shut down before a nanny would kill them
+(distributed's 4-s default logs "Worker process still alive after 4.0 seconds, killing" on a
+loaded machine), and their scratch space is a private temporary folder removed on close
+(not ``$TMPDIR/dask-scratch-space``).
+
 A module of its own, so that ``import suspensionlab`` does not import distributed.
 """
 
 from __future__ import annotations
 
 import logging
+import shutil
+import tempfile
 from typing import Any
 
 from distributed import Nanny, Scheduler, SpecCluster, Worker
 from distributed.http.routing import RoutingApplication
 from tornado.httpserver import HTTPServer
 
-__all__ = ["local_cluster", "NoHTTPScheduler", "NoHTTPWorker"]
+from .interrupt import ignore_in_children
+
+__all__ = ["local_cluster", "NoHTTPScheduler", "NoHTTPWorker", "PatientNanny", "LocalCluster"]
+
+CLOSE_TIMEOUT = 30.0
+"""Seconds a worker is given to shut down before its nanny kills it."""
 
 
 class _NoHTTP:
@@ -38,6 +51,26 @@ class NoHTTPScheduler(_NoHTTP, Scheduler):
 
 class NoHTTPWorker(_NoHTTP, Worker):
     """A Dask worker without its HTTP server."""
+
+
+class PatientNanny(Nanny):
+    """A nanny that gives its worker :data:`CLOSE_TIMEOUT` s to shut down."""
+
+    async def close(self, timeout: float = CLOSE_TIMEOUT, reason: str = "nanny-close"):
+        return await super().close(timeout=max(timeout, CLOSE_TIMEOUT), reason=reason)
+
+
+class LocalCluster(SpecCluster):
+    """A SpecCluster that removes its scratch folder once closed."""
+
+    scratch: str | None = None
+
+    async def _close(self) -> None:
+        try:
+            await super()._close()
+        finally:
+            if self.scratch:
+                shutil.rmtree(self.scratch, ignore_errors=True)
 
 
 def local_cluster(workers: int, silence_logs: int = logging.WARN) -> SpecCluster:
@@ -59,14 +92,24 @@ def local_cluster(workers: int, silence_logs: int = logging.WARN) -> SpecCluster
     from distributed.worker_memory import parse_memory_limit
 
     host = "127.0.0.1"
+    scratch = tempfile.mkdtemp(prefix="suspensionlab-dask-")
     scheduler = {"cls": NoHTTPScheduler,
                  "options": {"host": host, "port": 0, "protocol": "tcp://",
                              "dashboard": False, "dashboard_address": None}}
-    worker = {"cls": Nanny,
+    worker = {"cls": PatientNanny,
               "options": {"host": host, "protocol": "tcp://", "nthreads": 1,
                           "worker_class": NoHTTPWorker, "dashboard": False,
                           "dashboard_address": None, "silence_logs": silence_logs,
+                          "local_directory": scratch,
                           "memory_limit": parse_memory_limit(
                               "auto", 1, workers, logger=logging.getLogger(__name__))}}
-    return SpecCluster(scheduler=scheduler, workers={i: worker for i in range(workers)},
-                       worker=worker, silence_logs=silence_logs)
+    try:
+        with ignore_in_children():  # the workers start with Ctrl-C ignored
+            cluster = LocalCluster(scheduler=scheduler,
+                                   workers={i: worker for i in range(workers)},
+                                   worker=worker, silence_logs=silence_logs)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    cluster.scratch = scratch
+    return cluster

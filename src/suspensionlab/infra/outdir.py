@@ -13,6 +13,19 @@ The rule (``run``, ``reproduce``, ``sweep``; later ``compare`` and ``tune``):
   it replaces an existing report only if that holds nothing but what the marker lists.
 - Leftovers of a killed earlier run (``.NAME.tmp-PID-*``, ``.NAME.old-PID-*`` whose process
   is gone) are removed by the next run that claims the directory; a live run's are left alone.
+- One command at a time writes ``DIR`` (:func:`locked`): a lock file ``.NAME.lock`` next to
+  it, created with O_EXCL semantics and holding the writer's pid, its start time and host.
+  A second command is refused with one line naming that pid. A lock whose process is gone
+  (or whose pid now belongs to a process started later: a reused pid) is stale and taken
+  over; one from another host is never taken over (the message says which file to remove).
+- Outputs are replaced as a whole or not at all. ``compare`` and ``reproduce`` build their
+  outputs in a temporary sibling and swap it in (:func:`staged`): an interrupted or failed
+  command leaves the previous outputs as they were, never a mix of two. ``run`` writes one
+  run's files into a temporary sibling and moves them in with interrupts held back
+  (:func:`publish`). ``sweep`` and ``tune`` are resumable: their chunks and study are
+  checked against their spec, so one folder never holds two sweeps or two studies.
+- A folder the command created and that holds nothing written when it fails or is
+  interrupted is removed again (:func:`command_output`): no folder with only the marker.
 
 Atomic writes go through a temporary file in the same directory and a rename, and end with
 the permissions a plain write would give: ``0o666 & ~umask`` for a new file (an existing file
@@ -27,6 +40,7 @@ import os
 import re
 import secrets
 import shutil
+import socket
 import stat
 import sys
 import tempfile
@@ -34,6 +48,7 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from . import interrupt
 from .version import __version__
 
 MARKER = ".suspensionlab.json"
@@ -449,8 +464,8 @@ def check_replaceable(out: str | Path) -> None:
     foreign = foreign_entries(out)
     if foreign:
         raise _err(out, f"holds files suspensionlab did not write ({_few(foreign)}); the "
-                        "report replaces the whole directory: move them out or choose "
-                        "another --out")
+                        f"{_WHOLE.get(_kind_of(out), 'report')} replaces the whole directory: "
+                        "move them out or choose another --out")
 
 
 def swap_into_place(tmp: Path, out: Path) -> None:
@@ -460,6 +475,11 @@ def swap_into_place(tmp: Path, out: Path) -> None:
     here: the user may have added a file while the report was built). The old directory is
     moved aside as ``.NAME.old-PID-*`` and its listed files removed after the swap.
     """
+    with interrupt.deferred():  # both renames, or neither
+        _swap(tmp, out)
+
+
+def _swap(tmp: Path, out: Path) -> None:
     old = None
     if os.path.lexists(out):
         check_replaceable(out)
@@ -488,3 +508,297 @@ def swap_into_place(tmp: Path, out: Path) -> None:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically, with a plain write's mode."""
     return atomic_write(path, lambda f: f.write(text))
+
+
+# --- one writer at a time, and whole-or-nothing outputs -------------------------------------
+
+_WHOLE = {"compare": "league", "reproduce": "report"}
+
+
+def _kind_of(out: Path) -> str | None:
+    try:
+        data = _read_marker(out)
+    except OutputDirError:
+        return None
+    return data["kind"] if data else None
+
+
+def lock_path(out: str | Path) -> Path:
+    """The lock file of output directory ``out``: ``.NAME.lock`` next to it (outside it, so
+    that it survives the swap of a whole directory and exists before the directory does)."""
+    out = Path(out)
+    return out.with_name(f".{out.name}.lock")
+
+
+def _start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` (clock ticks since boot; Linux), to tell a live
+    writer from an unrelated process that got its pid later; None where unknown."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+            return f.read().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+_HELD: dict[Path, list[Any]] = {}  # lock path -> [count, token]: re-entrant in one process
+
+
+def _read_lock(lp: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(lp.read_text(encoding="utf-8"))
+        return data if isinstance(data, dict) else {}
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, UnicodeDecodeError):
+        return {}
+
+
+def _lock_is_stale(info: dict[str, Any]) -> bool:
+    if info.get("host") != socket.gethostname():
+        return False  # another machine's process cannot be checked from here
+    pid = info.get("pid")
+    if not isinstance(pid, int) or isinstance(pid, bool):
+        return False  # damaged: never taken over silently
+    if not _pid_alive(pid):
+        return True
+    start = _start_time(pid)
+    return start is not None and info.get("start") not in (None, start)
+
+
+def _try_link(lp: Path, info: dict[str, Any]) -> bool:
+    """Create ``lp`` holding ``info`` only if it does not exist (a link is atomic and
+    exclusive, and the file is never seen half-written)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{lp.name}.tmp-{os.getpid()}-", dir=lp.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(json.dumps(info) + "\n")
+        try:
+            os.link(tmp, lp)
+        except FileExistsError:
+            return False
+        except OSError:  # a filesystem without hard links: O_EXCL create instead
+            try:
+                fd2 = os.open(lp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, file_mode())
+            except FileExistsError:
+                return False
+            with os.fdopen(fd2, "w", encoding="utf-8") as f:
+                f.write(json.dumps(info) + "\n")
+        return True
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+def _acquire(out: Path, kind: str) -> None:
+    lp = lock_path(out)
+    held = _HELD.get(lp)
+    if held is not None:
+        held[0] += 1
+        return
+    try:
+        lp.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _err(out, f"cannot create its parent folder: {_why(exc)}") from None
+    token = secrets.token_hex(8)
+    info = {"pid": os.getpid(), "start": _start_time(os.getpid()),
+            "host": socket.gethostname(), "command": kind, "token": token}
+    for _ in range(3):
+        try:
+            if _try_link(lp, info):
+                _HELD[lp] = [1, token]
+                return
+        except OSError as exc:
+            raise _err(out, f"cannot create its lock file {lp}: {_why(exc)}") from None
+        with _locked(lp.parent):  # one process at a time decides that a lock is stale
+            other = _read_lock(lp)
+            if other is None:
+                continue  # released meanwhile: try again
+            if not other or not _lock_is_stale(other):
+                who = (f"`suspensionlab {other.get('command', '?')}` (pid {other.get('pid')}"
+                       + (f" on {other.get('host')}" if other.get("host") != socket.gethostname()
+                          else "") + ")") if other else "another command"
+                raise _err(out, f"{who} is writing it (lock {lp}); wait for it to finish or "
+                                "choose another --out (remove the lock only if that command "
+                                "is gone)")
+            with contextlib.suppress(FileNotFoundError):
+                lp.unlink()  # stale: its process is gone
+    raise _err(out, f"cannot take its lock {lp}: other commands keep taking it")
+
+
+def _release(out: Path) -> None:
+    lp = lock_path(out)
+    held = _HELD.get(lp)
+    if held is None:
+        return
+    held[0] -= 1
+    if held[0] > 0:
+        return
+    del _HELD[lp]
+    info = _read_lock(lp)
+    if info and info.get("token") == held[1]:
+        with contextlib.suppress(OSError):
+            lp.unlink()
+
+
+def _resolve(out: str | Path) -> Path:
+    try:
+        return Path(out).expanduser().resolve()
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise _err(str(out), f"cannot resolve the path ({exc})") from None
+
+
+@contextlib.contextmanager
+def locked(out: str | Path, kind: str) -> Iterator[Path]:
+    """Hold the lock of output directory ``out`` for the block (re-entrant in one process).
+
+    Parameters
+    ----------
+    out : str or Path
+        The output directory (it need not exist yet).
+    kind : str
+        The command, named in the refusal another command gets.
+
+    Yields
+    ------
+    Path
+        The resolved directory.
+
+    Raises
+    ------
+    OutputDirError
+        Another live command holds the lock (the message names its pid).
+    """
+    p = _resolve(out)
+    _acquire(p, kind)
+    try:
+        yield p
+    finally:
+        _release(p)
+
+
+def _missing_ancestors(p: Path) -> list[Path]:
+    """``p`` and its ancestors that do not exist, innermost first."""
+    gone = []
+    while not os.path.lexists(p) and p != p.parent:
+        gone.append(p)
+        p = p.parent
+    return gone
+
+
+def _holds_nothing(d: Path) -> bool:
+    """Whether ``d`` holds nothing but its marker and empty folders."""
+    for _root, _dirs, files in os.walk(d):
+        if any(f != MARKER or Path(_root) != d for f in files):
+            return False
+    return True
+
+
+def _undo_fresh(created: list[Path]) -> None:
+    """Remove the folders a failed command created, if it wrote nothing in them."""
+    if not created or not created[0].is_dir() or not _holds_nothing(created[0]):
+        return
+    with contextlib.suppress(FileNotFoundError):
+        (created[0] / MARKER).unlink()
+    for root, dirs, _files in os.walk(created[0], topdown=False):
+        for sub in dirs:
+            with contextlib.suppress(OSError):
+                os.rmdir(Path(root) / sub)
+    for d in created:
+        with contextlib.suppress(OSError):
+            d.rmdir()
+
+
+@contextlib.contextmanager
+def command_output(out: str | Path, kind: str, whole: bool = False) -> Iterator[Path]:
+    """The output directory of one command, for the block: locked (:func:`locked`), claimed
+    (:func:`claim`) and, if ``whole``, checked to be replaceable as a whole
+    (:func:`check_replaceable`). If the block fails or is interrupted and the directory was
+    created here with nothing written in it, it is removed again (with the parents created
+    for it).
+
+    Parameters
+    ----------
+    out : str or Path
+        The output directory.
+    kind : str
+        The command ("run", "reproduce", "sweep", "compare", "tune").
+    whole : bool
+        The command replaces the directory as a whole (:func:`staged`).
+
+    Yields
+    ------
+    Path
+        The resolved, claimed directory.
+    """
+    created = _missing_ancestors(_resolve(out))
+    try:
+        with locked(out, kind) as p:
+            try:
+                p = claim(p, kind)
+                if whole:
+                    check_replaceable(p)
+                yield p
+            except BaseException:
+                _undo_fresh(created[:1])  # under the lock: no other command writes it
+                raise
+    except BaseException:
+        for d in created[1:]:  # the parents, now that the lock file is gone
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise
+
+
+@contextlib.contextmanager
+def staged(out: str | Path, kind: str) -> Iterator[Path]:
+    """Build the whole output of a command in a fresh temporary sibling of ``out`` and, if
+    the block succeeds, seal it (:func:`seal`) and swap it in (:func:`swap_into_place`, with
+    interrupts held back); if the block fails or is interrupted, the sibling is removed and
+    ``out`` is as it was. Use it inside :func:`command_output` (``whole=True``).
+
+    Parameters
+    ----------
+    out : str or Path
+        The (claimed) output directory.
+    kind : str
+        The command whose marker the new directory gets.
+
+    Yields
+    ------
+    Path
+        The temporary directory to write into.
+    """
+    out = Path(out)
+    tmp = make_temp_dir(out)
+    try:
+        yield tmp
+        seal(tmp, kind)
+        swap_into_place(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def publish(stage: str | Path, out: str | Path, names: Iterable[str]) -> None:
+    """Move the finished files ``names`` from ``stage`` into ``out`` as one set: each is
+    checked free (:func:`check_free`) and recorded in the marker first, then all are renamed
+    in with interrupts held back, so that ``out`` never holds some files of this run and
+    some of an earlier one with the same names.
+
+    Parameters
+    ----------
+    stage : str or Path
+        A temporary directory on the same filesystem (:func:`make_temp_dir`).
+    out : str or Path
+        The claimed output directory.
+    names : iterable of str
+        Relative paths of the files, in ``stage`` and in ``out``.
+    """
+    stage, out = Path(stage), Path(out)
+    names = [_clean_name(str(n)) for n in names]
+    check_free(out, names)
+    record(out, names)
+    with interrupt.deferred():
+        for n in names:
+            (out / n).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / n, out / n)
+    _fsync_dir(out)

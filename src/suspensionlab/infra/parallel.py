@@ -18,6 +18,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from .checks import SpecError, one_line
+from .interrupt import ignore_here
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -48,7 +49,9 @@ def _watch_parent(parent: int, direct: bool = True) -> None:
 
 def _worker_init(parent: int, direct: bool = True) -> None:
     """Pool worker start-up: die with the owner, even if it is killed with SIGKILL (it then
-    cannot shut its pool down, and the workers would compute on for minutes)."""
+    cannot shut its pool down, and the workers would compute on for minutes), and leave
+    Ctrl-C to the owner (a worker's own KeyboardInterrupt would print a traceback each)."""
+    ignore_here()
     if direct and sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
@@ -92,6 +95,41 @@ def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolEx
                                initargs=(os.getpid(), method != "forkserver"))
 
 
+MAX_WORKERS = 512
+"""Worker processes a command may start (``--workers``): far above any machine's cores, far
+below what would exhaust a machine's processes."""
+
+
+def check_workers(workers: object, what: str = "workers") -> int:
+    """``workers`` if it is a whole number from 1 to :data:`MAX_WORKERS`; else ValueError.
+
+    Parameters
+    ----------
+    workers : int
+        The number of worker processes asked for.
+    what : str
+        The argument's name in the message.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or \
+            not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"{what} must be a whole number from 1 to {MAX_WORKERS} (got "
+                         f"{one_line(repr(workers), 40)})")
+    return workers
+
+
+def pool_size(workers: int, tasks: int) -> int:
+    """The processes to start for ``tasks`` pieces of work: never more than the pieces.
+
+    Parameters
+    ----------
+    workers : int
+        The processes asked for (:func:`check_workers`).
+    tasks : int
+        The pieces of work.
+    """
+    return max(1, min(check_workers(workers), int(tasks)))
+
+
 CONNECT_TIMEOUT = 5.0
 """Seconds to reach a ``--scheduler`` before giving up."""
 
@@ -127,6 +165,39 @@ def check_scheduler(address: str | None) -> None:
                                  f"network address; {hint}")
 
 
+def _handshake(address: str, timeout: float) -> None:
+    """Open a Dask comm to ``address`` and close it, within ``timeout`` s: a port that
+    accepts TCP but never answers Dask's handshake would otherwise hang Client() for good
+    (distributed waits for the handshake without a deadline)."""
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def probe() -> None:
+        comm = await asyncio.wait_for(comm_connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    err: list[BaseException] = []
+
+    def go() -> None:
+        try:
+            asyncio.run(probe())
+        except BaseException as exc:  # noqa: BLE001 - reported by the caller
+            err.append(exc)
+
+    # a thread of its own: the caller may already run an event loop (Jupyter)
+    t = threading.Thread(target=go, name="suspensionlab-scheduler-probe", daemon=True)
+    t.start()
+    t.join(timeout + 1.0)
+    if t.is_alive():
+        raise TimeoutError(f"no Dask handshake within {timeout:g} s")
+    if err:
+        exc = err[0]
+        if isinstance(exc, asyncio.TimeoutError):
+            raise TimeoutError(f"no Dask handshake within {timeout:g} s") from None
+        raise exc
+
+
 def connect(address: str, timeout: float | None = None):
     """A client of the scheduler at ``address``, or SchedulerError within ``timeout`` s."""
     from dask.distributed import Client
@@ -134,6 +205,8 @@ def connect(address: str, timeout: float | None = None):
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
     check_scheduler(address)
     try:
+        if not address.startswith("inproc"):
+            _handshake(address, timeout)
         return Client(address, timeout=timeout, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 - any failure to connect is one sentence
         raise SchedulerError(f"cannot reach the Dask scheduler {address} within {timeout:g} "
