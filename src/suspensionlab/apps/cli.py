@@ -6,9 +6,11 @@ wrapped): exit code 2 for bad input, 1 for a simulation that failed.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -27,10 +29,11 @@ from ..infra.outdir import (
     OutputDirError,
     atomic_write_text,
     check_free,
-    check_replaceable,
-    claim,
-    record,
+    command_output,
+    make_temp_dir,
+    publish,
 )
+from ..infra.parallel import check_reachable, check_workers
 from ..infra.version import __version__
 from ..model.gains import default as gain_default
 from ..model.params import ParameterError, Params
@@ -62,6 +65,16 @@ def _flags_without_metavar(params: list) -> list:
     return params
 
 
+#: what an interrupted command kept (the line Ctrl-C prints)
+INTERRUPTED_NOTE = {
+    "run": "the --out folder is as it was",
+    "reproduce": "the --out folder is as it was (a previous report is kept whole)",
+    "compare": "the --out folder is as it was (a previous league is kept whole)",
+    "sweep": "the finished chunks are kept; rerun with the same --out to resume",
+    "tune": "the finished trials are kept; rerun with the same --out to resume",
+}
+
+
 class _Group(TyperGroup):
     """The app: usage errors as one plain line (typer's default is a Rich panel, wrapped at
     the terminal's width) and flags shown without a value."""
@@ -78,6 +91,8 @@ class _Group(TyperGroup):
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
         argv = list(sys.argv[1:] if args is None else args)
+        ctx_name = next((a for a in argv if a in INTERRUPTED_NOTE), "")
+        aborted = False
         try:
             _refuse_flag_values(argv)
             rv = super().main(argv, prog_name, complete_var, standalone_mode=False, **extra)
@@ -91,8 +106,11 @@ class _Group(TyperGroup):
                 rv = exc.exit_code
         except typer.Abort:
             _print_error("error", "aborted")
-            rv = 130
+            rv, aborted = 130, True
         code = rv if isinstance(rv, int) else 0
+        if code == 130 and not aborted:  # typer turns Ctrl-C into a silent exit 130
+            _print_error("interrupted", "stopped by Ctrl-C; " + INTERRUPTED_NOTE.get(
+                ctx_name, "nothing of this run was kept"))
         if standalone_mode:
             sys.exit(code)
         return code
@@ -244,6 +262,57 @@ def params(params: str | None = typer.Option(None, "--params", help=PARAMS_HELP)
     console.print(t)
 
 
+def _run_one(case, road, system, t_end, prm, dt_out, rtol, method, dt, hardware, seed):
+    """The simulation of ``run`` (bad input and a failed run: one line, exit 2 or 1)."""
+    try:
+        rd = from_csv(road) if road is not None else road_case(case)
+        if hardware is not None:
+            import warnings
+
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is printed
+                res = simulate_sampled(system, road=rd, t_end=t_end, params=prm,
+                                       dt_out=dt_out, rtol=rtol, hardware=hardware,
+                                       seed=0 if seed is None else seed)
+            if res.diagnostics.get("limit_cycle") is not None:
+                _say(f"{hardware}: {res.limit_cycle.describe()}", err=True)
+        else:
+            res = simulate(system, road=rd, t_end=t_end, params=prm, dt_out=dt_out, rtol=rtol,
+                           method=method, dt=dt)
+    except SimulationError as exc:
+        _fail_simulation(exc)
+    except (ValueError, TypeError) as exc:
+        _fail(str(exc))
+    return res
+
+
+def _write_run(res, out: Path) -> None:
+    """The files of ``run --out``: all of this run's, or none (written aside, then moved in
+    together: :func:`suspensionlab.infra.outdir.publish`)."""
+    stem = f"{res.system}_{res.road.name}"
+    names = [f"{stem}.csv", f"{stem}.parquet", f"{stem}_metrics.json", f"{stem}.png"]
+    if "z1" in res.signals:
+        names.append(f"{stem}_controller.png")
+    try:
+        check_free(out, names)  # a same-named file the user put there is not replaced
+        stage = make_temp_dir(out)
+        try:
+            res.to_csv(stage / names[0])
+            res.to_parquet(stage / names[1])
+            atomic_write_text(stage / names[2], res.metrics_json())
+            plot_run(res, stage / names[3])
+            if "z1" in res.signals:
+                plot_controller(res, stage / names[4])
+            publish(stage, out, names)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+    except OutputDirError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _fail(f"output directory {out}: cannot write: {exc.strerror or exc}")
+
+
 @app.command()
 def run(case: int | None = typer.Option(None, "--case",
                                         help="road Case 1-4 (this or --road is required)"),
@@ -287,52 +356,17 @@ def run(case: int | None = typer.Option(None, "--case",
         _fail("--hardware closes a sampled loop (the plant by DP5(4) between samples): "
               "--method and --dt do not apply")
     prm = _load(params)
-    if out is not None:  # the output rule (suspensionlab.infra.outdir), before the work
-
-        try:
-            out = claim(out, "run")
-        except OutputDirError as exc:
-            _fail(str(exc))
-    try:
-        rd = from_csv(road) if road is not None else road_case(case)
-        if hardware is not None:
-            import warnings
-
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is printed
-                res = simulate_sampled(system, road=rd, t_end=t_end, params=prm,
-                                       dt_out=dt_out, rtol=rtol, hardware=hardware,
-                                       seed=0 if seed is None else seed)
-            if res.diagnostics.get("limit_cycle") is not None:
-                _say(f"{hardware}: {res.limit_cycle.describe()}", err=True)
-        else:
-            res = simulate(system, road=rd, t_end=t_end, params=prm, dt_out=dt_out, rtol=rtol,
-                           method=method, dt=dt)
-    except SimulationError as exc:
-        _fail_simulation(exc)
-    except (ValueError, TypeError) as exc:
-        _fail(str(exc))
+    with contextlib.ExitStack() as held:
+        if out is not None:  # the output rule (suspensionlab.infra.outdir), before the work
+            try:
+                out = held.enter_context(command_output(out, "run"))
+            except OutputDirError as exc:
+                _fail(str(exc))
+        res = _run_one(case, road, system, t_end, prm, dt_out, rtol, method, dt, hardware,
+                       seed)
+        if out is not None:
+            _write_run(res, out)
     m = res.metrics
-    if out is not None:
-
-        stem = f"{res.system}_{res.road.name}"
-        names = [f"{stem}.csv", f"{stem}.parquet", f"{stem}_metrics.json", f"{stem}.png"]
-        if "z1" in res.signals:
-            names.append(f"{stem}_controller.png")
-        try:
-            check_free(out, names)  # a same-named file the user put there is not replaced
-            record(out, names)
-            res.to_csv(out / names[0])
-            res.to_parquet(out / names[1])
-            atomic_write_text(out / names[2], res.metrics_json())
-            plot_run(res, out / names[3])
-            if "z1" in res.signals:
-                plot_controller(res, out / names[4])
-        except OutputDirError as exc:
-            _fail(str(exc))
-        except OSError as exc:
-            _fail(f"output directory {out}: cannot write: {exc.strerror or exc}")
     _echo_params(params, prm, err=json_out)
     if json_out:
         sys.stdout.write(res.metrics_json() + "\n")
@@ -375,26 +409,28 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
 
 
     prm = _load(params)
-    try:  # the output rule (suspensionlab.infra.outdir), before the work and the progress bar
-        check_replaceable(claim(out, "reproduce"))
-    except OutputDirError as exc:
-        _fail(str(exc))
-    with Progress(TextColumn("[bold]reproduce[/]"), BarColumn(), TextColumn("{task.description}"),
-                  TimeElapsedColumn(), console=err_console, transient=True) as bar:
-        task = bar.add_task("starting", total=None)
-
-        def step(msg: str) -> None:
-            bar.update(task, advance=1, description=msg)
-
-        try:
-            doc = write_report(out, quick=quick, params=prm, progress=step,
-                               total=lambda n: bar.update(task, total=n))
-        except SimulationError as exc:
-            _fail_simulation(exc)
+    with contextlib.ExitStack() as held:
+        try:  # the output rule (suspensionlab.infra.outdir), before the work and the bar
+            out = held.enter_context(command_output(out, "reproduce", whole=True))
         except OutputDirError as exc:
             _fail(str(exc))
-        except OSError as exc:
-            _fail(f"output directory {out}: cannot write: {exc.strerror or exc}")
+        with Progress(TextColumn("[bold]reproduce[/]"), BarColumn(),
+                      TextColumn("{task.description}"), TimeElapsedColumn(), console=err_console,
+                      transient=True) as bar:
+            task = bar.add_task("starting", total=None)
+
+            def step(msg: str) -> None:
+                bar.update(task, advance=1, description=msg)
+
+            try:
+                doc = write_report(out, quick=quick, params=prm, progress=step,
+                                   total=lambda n: bar.update(task, total=n))
+            except SimulationError as exc:
+                _fail_simulation(exc)
+            except OutputDirError as exc:
+                _fail(str(exc))
+            except OSError as exc:
+                _fail(f"output directory {out}: cannot write: {exc.strerror or exc}")
     t = Table(title=f"suspensionlab reproduce: {sum(c['holds'] for c in doc['claims'])} of "
                     f"{len(doc['claims'])} claims hold ({doc['_elapsed_s']:.1f} s)")
     # fit any terminal by wrapping, never cutting: the id and the verdict keep their width,
@@ -432,8 +468,10 @@ def sweep(spec: Path = typer.Argument(..., metavar="SPEC", help="sweep spec (TOM
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 
-    if workers < 1:
-        _fail(f"--workers must be >= 1 (got {workers})")
+    try:
+        check_workers(workers, "--workers")
+    except ValueError as exc:
+        _fail(str(exc))
     with Progress(TextColumn("[bold]sweep[/]"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("{task.description}"), console=err_console,
                   transient=True, disable=not err_console.is_terminal) as bar:
@@ -495,49 +533,52 @@ def compare(controllers: str = typer.Option(
 
     prm = _load(params)
     _echo_params(params, prm, err=True)
-    if workers < 1:
-        _fail(f"--workers must be >= 1 (got {workers})")
     if vehicle not in ("quarter", "full"):
         _fail(f"--vehicle must be quarter or full (got {vehicle!r})")
     try:
+        check_workers(workers, "--workers")
         jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle)
+        check_reachable(scheduler)  # before anything is written
+    except ValueError as exc:
+        _fail(str(exc))
+    with contextlib.ExitStack() as held:
+        if out is not None:  # one league per folder, replaced whole: refused before the work
+            try:
+                out = held.enter_context(command_output(out, "compare", whole=True))
+            except OutputDirError as exc:
+                _fail(str(exc))
+        with Progress(TextColumn("[bold]compare[/]"), BarColumn(), MofNCompleteColumn(),
+                      console=err_console, transient=True,
+                      disable=not err_console.is_terminal) as bar:
+            task = bar.add_task("runs", total=len(jobs))
+            try:
+                df = run_compare(controllers, roads, seeds, budgets, params=prm, workers=workers,
+                                 scheduler=scheduler,
+                                 progress=lambda done, n: bar.update(task, completed=done),
+                                 vehicle=vehicle)
+            except ValueError as exc:
+                bar.stop()
+                _fail(str(exc))
+        lg = league(df)
+        t = Table(title=Text(f"suspensionlab compare{' --vehicle full' * (vehicle == 'full')}: "
+                             f"{len(df)} runs"))
+        for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)", "tire load rms / W",
+                    "peak |ST| (m)", "peak u (mA)"):
+            t.add_column(col, overflow="fold")
+        for _, r in lg.iterrows():
+            t.add_row(r.road, r.budget, r.controller, f"{r.finished}/{r.runs}",
+                      *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)))
+        console.print(t)
         if out is not None:
 
-            claim(out, "compare")
-    except (ValueError, OutputDirError) as exc:
-        _fail(str(exc))
-    with Progress(TextColumn("[bold]compare[/]"), BarColumn(), MofNCompleteColumn(),
-                  console=err_console, transient=True,
-                  disable=not err_console.is_terminal) as bar:
-        task = bar.add_task("runs", total=len(jobs))
-        try:
-            df = run_compare(controllers, roads, seeds, budgets, params=prm, workers=workers,
-                             scheduler=scheduler,
-                             progress=lambda done, n: bar.update(task, completed=done),
-                             vehicle=vehicle)
-        except ValueError as exc:
-            bar.stop()
-            _fail(str(exc))
-    lg = league(df)
-    t = Table(title=Text(f"suspensionlab compare{' --vehicle full' * (vehicle == 'full')}: "
-                         f"{len(df)} runs"))
-    for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)", "tire load rms / W",
-                "peak |ST| (m)", "peak u (mA)"):
-        t.add_column(col, overflow="fold")
-    for _, r in lg.iterrows():
-        t.add_row(r.road, r.budget, r.controller, f"{r.finished}/{r.runs}",
-                  *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)))
-    console.print(t)
-    if out is not None:
-
-        try:
-            if vehicle == "full":
-                write_league(df, out, vehicle="full")
-            else:
-                write_league(df, out, prm)
-        except (OutputDirError, OSError) as exc:
-            _fail(str(exc))
-        _say(f"wrote {out}/league.md, league.html, league.csv, runs.csv and figures/")
+            try:
+                if vehicle == "full":
+                    write_league(df, out, vehicle="full")
+                else:
+                    write_league(df, out, prm)
+            except (OutputDirError, OSError) as exc:
+                _fail(str(exc))
+            _say(f"wrote {out}/league.md, league.html, league.csv, runs.csv and figures/")
 
 
 @app.command(cls=_SweepCommand)
@@ -559,8 +600,10 @@ def tune(spec: Path = typer.Argument(..., metavar="SPEC", help="tuning spec (TOM
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
 
-    if workers < 1:
-        _fail(f"--workers must be >= 1 (got {workers})")
+    try:
+        check_workers(workers, "--workers")
+    except ValueError as exc:
+        _fail(str(exc))
     try:
         sp = tn.load_spec(spec)
         if export is not None:

@@ -139,3 +139,44 @@ class SpecError(ValueError):
     """A study spec (``sweep``, ``tune``) that cannot start: the spec, its roads, its size, the
     scheduler or the output folder. Raised before any work starts; the message is one line
     naming the culprit."""
+
+
+MAX_RUNS = 1_000_000
+"""Runs one command may be asked to do (a sweep, a league): about 14 core-hours of 3-s runs."""
+MAX_SIMULATED_S = 1e7
+"""Simulated seconds one command may be asked for (runs x their length): about 4 core-days
+of the quarter car's fastest loops, the most a user would wait for (``sweep``, ``compare``)."""
+
+
+def check_work_size(size: str, runs: int, simulated_s: float, per: str, each: str = "",
+                    max_runs: int = MAX_RUNS, max_simulated_s: float = MAX_SIMULATED_S) -> None:
+    """Refuse up front work too large to finish, with its size: the one rule of ``sweep``
+    and ``compare``.
+
+    Parameters
+    ----------
+    size : str
+        How the runs were counted, ending in "= N runs" (the start of the message).
+    runs : int
+        The number of runs.
+    simulated_s : float
+        Their simulated seconds in all, s.
+    per : str
+        The command ("sweep", "league") the limits are per.
+    each : str
+        Inserted before the simulated seconds (e.g. " of sweep.t_end = 3 s").
+    max_runs : int
+        The most runs.
+    max_simulated_s : float
+        The most simulated seconds, s.
+
+    Raises
+    ------
+    SpecError
+        The work exceeds a limit (the message gives its size and the limit).
+    """
+    if runs > max_runs:
+        raise SpecError(f"{size}: at most {max_runs} runs per {per}")
+    if simulated_s > max_simulated_s:
+        raise SpecError(f"{size}{each} = {simulated_s:.3g} simulated seconds: at most "
+                        f"{max_simulated_s:g} per {per}")

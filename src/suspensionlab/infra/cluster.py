@@ -23,11 +23,10 @@ import shutil
 import tempfile
 from typing import Any
 
+import dask
 from distributed import Nanny, Scheduler, SpecCluster, Worker
 from distributed.http.routing import RoutingApplication
 from tornado.httpserver import HTTPServer
-
-from .interrupt import ignore_in_children
 
 __all__ = ["local_cluster", "NoHTTPScheduler", "NoHTTPWorker", "PatientNanny", "LocalCluster"]
 
@@ -56,14 +55,41 @@ class NoHTTPWorker(_NoHTTP, Worker):
 class PatientNanny(Nanny):
     """A nanny that gives its worker :data:`CLOSE_TIMEOUT` s to shut down."""
 
+    patience = CLOSE_TIMEOUT
+
     async def close(self, timeout: float = CLOSE_TIMEOUT, reason: str = "nanny-close"):
-        return await super().close(timeout=max(timeout, CLOSE_TIMEOUT), reason=reason)
+        """Close the worker, waiting up to ``patience`` s before killing it.
+
+        Parameters
+        ----------
+        timeout : float
+            Ignored below ``patience`` (distributed's default is 5 s).
+        reason : str
+            Logged by distributed.
+        """
+        return await super().close(timeout=self.patience, reason=reason)
 
 
 class LocalCluster(SpecCluster):
     """A SpecCluster that removes its scratch folder once closed."""
 
     scratch: str | None = None
+
+    def abort(self) -> None:
+        """Close at once, after Ctrl-C: workers still computing are killed without a word
+        (the driver says what was kept)."""
+        for w in list(self.workers.values()):
+            if isinstance(w, PatientNanny):
+                w.patience = 1.0
+        quiet = [logging.getLogger(n) for n in ("distributed", "distributed.nanny")]
+        levels = [lg.level for lg in quiet]
+        for lg in quiet:
+            lg.setLevel(logging.CRITICAL + 1)
+        try:
+            self.close()
+        finally:
+            for lg, lv in zip(quiet, levels):
+                lg.setLevel(lv)
 
     async def _close(self) -> None:
         try:
@@ -101,10 +127,13 @@ def local_cluster(workers: int, silence_logs: int = logging.WARN) -> SpecCluster
                           "worker_class": NoHTTPWorker, "dashboard": False,
                           "dashboard_address": None, "silence_logs": silence_logs,
                           "local_directory": scratch,
+                          # Ctrl-C is the driver's: the workers ignore it from the start
+                          "preload": ["suspensionlab.infra.interrupt"],
                           "memory_limit": parse_memory_limit(
                               "auto", 1, workers, logger=logging.getLogger(__name__))}}
     try:
-        with ignore_in_children():  # the workers start with Ctrl-C ignored
+        # every Dask server makes its scratch space in temporary-directory: the scheduler too
+        with dask.config.set({"temporary-directory": scratch}):
             cluster = LocalCluster(scheduler=scheduler,
                                    workers={i: worker for i in range(workers)},
                                    worker=worker, silence_logs=silence_logs)

@@ -21,7 +21,7 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["deferred", "ignore_here", "ignore_in_children"]
+__all__ = ["deferred", "ignore_here", "ignore_in_children", "dask_setup"]
 
 _SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None))
                  if s is not None)
@@ -31,6 +31,18 @@ def ignore_here() -> None:
     """Ignore SIGINT in this process (a worker: its driver handles Ctrl-C)."""
     with contextlib.suppress(ValueError, OSError):  # not the main thread, or no such signal
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def dask_setup(worker: Any = None) -> None:
+    """Dask's preload hook (this module is a worker preload of the local cluster,
+    :mod:`.cluster`): the worker process ignores SIGINT.
+
+    Parameters
+    ----------
+    worker : distributed.Worker, optional
+        The worker being started (unused).
+    """
+    ignore_here()
 
 
 @contextlib.contextmanager

@@ -198,17 +198,43 @@ def _handshake(address: str, timeout: float) -> None:
         raise exc
 
 
+def check_reachable(address: str | None, timeout: float | None = None) -> None:
+    """Refuse, within ``timeout`` s (default :data:`CONNECT_TIMEOUT`), a scheduler address
+    that is invalid or where no Dask server answers; None and "inprocess" pass. For a
+    command to call before it writes anything.
+
+    Parameters
+    ----------
+    address : str, optional
+        The ``--scheduler`` value.
+    timeout : float, optional
+        Seconds to wait for the Dask handshake.
+    """
+    if address is None or address == "inprocess":
+        return
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    check_scheduler(address)
+    if address.startswith("inproc"):
+        return
+    try:
+        _handshake(address, timeout)
+    except Exception as exc:  # noqa: BLE001 - any failure to connect is one sentence
+        raise _unreachable(address, timeout, exc) from None
+
+
+def _unreachable(address: str, timeout: float, exc: BaseException) -> SchedulerError:
+    return SchedulerError(f"cannot reach the Dask scheduler {address} within {timeout:g} s "
+                          f"({type(exc).__name__}: {one_line(str(exc), 120)}); start it, "
+                          "check the address, or use --scheduler inprocess")
+
+
 def connect(address: str, timeout: float | None = None):
     """A client of the scheduler at ``address``, or SchedulerError within ``timeout`` s."""
     from dask.distributed import Client
 
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
-    check_scheduler(address)
+    check_reachable(address, timeout)
     try:
-        if not address.startswith("inproc"):
-            _handshake(address, timeout)
         return Client(address, timeout=timeout, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 - any failure to connect is one sentence
-        raise SchedulerError(f"cannot reach the Dask scheduler {address} within {timeout:g} "
-                             f"s ({type(exc).__name__}: {one_line(str(exc), 120)}); start it, "
-                             "check the address, or use --scheduler inprocess") from None
+        raise _unreachable(address, timeout, exc) from None

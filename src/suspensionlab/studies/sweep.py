@@ -88,11 +88,11 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..controllers.registry import run_registered, snapshot
 from ..figures.run import plt, save_both
-from ..infra import outdir
-from ..infra.checks import SpecError, did_you_mean
+from ..infra import checks, outdir
+from ..infra.checks import SpecError, check_work_size, did_you_mean
 from ..infra.cluster import local_cluster
 from ..infra.outdir import atomic_write, atomic_write_text
-from ..infra.parallel import check_scheduler, connect
+from ..infra.parallel import check_scheduler, check_workers, connect, pool_size
 from ..model.gains import GainError, owner_of, qualify, running
 from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
 from ..road.profile import Road, from_csv
@@ -107,9 +107,10 @@ SCALAR_METRICS = ("max_abs_xs", "compensation_pct", "st_min", "st_max", "rh_max"
                   "st_oscillation", "liftoff_intervals_s", "overload_intervals_s",
                   "st_limit_intervals_s")
 
-MAX_RUNS = 1_000_000
-"""Runs per sweep (about 14 core-hours of 3-s NAC runs at 50 ms each)."""
-MAX_SIMULATED_S = 1e7
+MAX_RUNS = checks.MAX_RUNS
+"""Runs per sweep (about 14 core-hours of 3-s NAC runs at 50 ms each; the shared rule,
+:func:`suspensionlab.infra.checks.check_work_size`)."""
+MAX_SIMULATED_S = checks.MAX_SIMULATED_S
 """Simulated seconds per sweep (runs x t_end)."""
 MAX_CHUNKS = 2_000
 """Chunks per sweep: the manifest is rewritten after each one."""
@@ -463,12 +464,8 @@ def _check_size(spec: Spec, path: Path) -> None:
     how = (f"sweep.samples = {s.samples}"
            + "".join(f" x {n} values of params.{k}" for k, n in grids.items())
            + f" x {_n(len(s.systems), 'system')} x {_n(n_roads, 'road')} = {n_runs:.4g} runs")
-    if n_runs > MAX_RUNS:
-        raise SpecError(f"{path}: {how}: at most {MAX_RUNS} runs per sweep")
-    sim_s = n_runs * s.t_end
-    if sim_s > MAX_SIMULATED_S:
-        raise SpecError(f"{path}: {how} of sweep.t_end = {s.t_end:g} s = {sim_s:.3g} "
-                        f"simulated seconds: at most {MAX_SIMULATED_S:g} per sweep")
+    check_work_size(f"{path}: {how}", n_runs, n_runs * s.t_end, "sweep",
+                    each=f" of sweep.t_end = {s.t_end:g} s")
     groups = len(s.systems) * n_roads  # a chunk never mixes systems or roads
     if groups > MAX_CHUNKS:
         raise SpecError(f"{path}: {_n(len(s.systems), 'system')} x {_n(n_roads, 'road')} = "
@@ -882,80 +879,90 @@ def run_sweep(spec_path: str | Path, out: str | Path, scheduler: str | None = No
 
     if client is None:
         check_scheduler(scheduler)
+        try:
+            workers = check_workers(workers)
+        except ValueError as exc:
+            raise SpecError(str(exc)) from None
     spec, _ = load_spec(spec_path)
     plan = make_plan(spec)
-    chunks = plan.chunks
     own_client = None
     if client is None and scheduler not in (None, "inprocess"):
         client = own_client = connect(scheduler)
     try:
-        out = outdir.claim(out, "sweep")
-        # a file the user put where the sweep would write is never overwritten
-        outdir.check_free(out, _output_names(len(chunks), plan.names))
-        manifest = Manifest(out, spec, len(chunks))
-        bad = manifest.verify()
-        (out / "chunks").mkdir(exist_ok=True)
-        outdir.record(out, ["manifest.json"])
-        manifest.save()
-        if bad:
-            notify(_cut(f"recomputing {len(bad)} damaged chunk(s) in {out}: "
-                        + "; ".join(bad), 400))
-        done = set(manifest.done)
-        todo = [i for i in range(len(chunks)) if i not in done]
-        settings = {"names": list(plan.names), "base": spec.base, "t_end": spec.sweep.t_end,
-                    "dt_out": spec.sweep.dt_out, "rtol": spec.sweep.rtol}
-        if progress:
-            progress(f"{plan.n_runs} runs in {len(chunks)} chunks, {len(done)} done",
-                     len(chunks), len(done))
-
-        def task(i: int) -> tuple[list[dict], Road, dict]:
-            c = chunks[i]
-            return plan.runs(c), spec._roads[plan.roads[c[1]]], settings
-
-        def record(i: int, df) -> None:
-            ids = df["run_id"].tolist()
-            if ids != list(plan.run_ids(chunks[i])):
-                raise SweepFailed(f"chunk {i} came back with the runs of another chunk")
-            buf = io.BytesIO()
-            df.to_parquet(buf, index=False)
-            data = buf.getvalue()
-            p = chunk_path(out, i)
-            outdir.record(out, [p.relative_to(out).as_posix()])
-            atomic_write(p, lambda f: f.write(data), binary=True)
-            manifest.sha[i] = hashlib.sha256(data).hexdigest()
-            manifest.save()
-            if progress:
-                progress(f"chunk {i + 1}/{len(chunks)}", len(chunks), len(manifest.sha))
-
-        try:
-            if todo and scheduler == "inprocess" and client is None:
-                for i in todo:
-                    record(i, run_chunk(*task(i)))
-            elif todo:
-                # keys unique to this sweep: a client shared by two sweeps must not hand
-                # one sweep's chunk 3 to the other
-                _run_on_dask(todo, task, record, workers, client,
-                             f"sweep-{manifest.spec_hash[:16]}-chunk")
-            return finalise(out, spec, plan, manifest)
-        except OSError as exc:  # a full disk, a chunk path made a folder, ...
-            name = getattr(exc, "filename2", None) or exc.filename  # os.replace: the target
-            where = f": {name}" if name else ""
-            raise SweepFailed(f"stopped by {type(exc).__name__} ({_cut(exc.strerror or exc, 200)}"
-                              f"{where}); the finished chunks are kept, rerun to resume") \
-                from None
+        with outdir.command_output(out, "sweep") as out:  # one sweep per folder at a time
+            return _sweep_into(out, spec, plan, scheduler, workers, progress, client, notify)
     finally:
         if own_client is not None:
             own_client.close()
+
+
+def _sweep_into(out: Path, spec: Spec, plan: Plan, scheduler, workers, progress, client,
+                notify) -> dict[str, Any]:
+    chunks = plan.chunks
+    # a file the user put where the sweep would write is never overwritten
+    outdir.check_free(out, _output_names(len(chunks), plan.names))
+    manifest = Manifest(out, spec, len(chunks))
+    bad = manifest.verify()
+    (out / "chunks").mkdir(exist_ok=True)
+    outdir.record(out, ["manifest.json"])
+    manifest.save()
+    if bad:
+        notify(_cut(f"recomputing {len(bad)} damaged chunk(s) in {out}: "
+                    + "; ".join(bad), 400))
+    done = set(manifest.done)
+    todo = [i for i in range(len(chunks)) if i not in done]
+    settings = {"names": list(plan.names), "base": spec.base, "t_end": spec.sweep.t_end,
+                "dt_out": spec.sweep.dt_out, "rtol": spec.sweep.rtol}
+    if progress:
+        progress(f"{plan.n_runs} runs in {len(chunks)} chunks, {len(done)} done",
+                 len(chunks), len(done))
+
+    def task(i: int) -> tuple[list[dict], Road, dict]:
+        c = chunks[i]
+        return plan.runs(c), spec._roads[plan.roads[c[1]]], settings
+
+    def record(i: int, df) -> None:
+        ids = df["run_id"].tolist()
+        if ids != list(plan.run_ids(chunks[i])):
+            raise SweepFailed(f"chunk {i} came back with the runs of another chunk")
+        buf = io.BytesIO()
+        df.to_parquet(buf, index=False)
+        data = buf.getvalue()
+        p = chunk_path(out, i)
+        outdir.record(out, [p.relative_to(out).as_posix()])
+        atomic_write(p, lambda f: f.write(data), binary=True)
+        manifest.sha[i] = hashlib.sha256(data).hexdigest()
+        manifest.save()
+        if progress:
+            progress(f"chunk {i + 1}/{len(chunks)}", len(chunks), len(manifest.sha))
+
+    try:
+        if todo and scheduler == "inprocess" and client is None:
+            for i in todo:
+                record(i, run_chunk(*task(i)))
+        elif todo:
+            # keys unique to this sweep: a client shared by two sweeps must not hand
+            # one sweep's chunk 3 to the other
+            _run_on_dask(todo, task, record, workers, client,
+                         f"sweep-{manifest.spec_hash[:16]}-chunk")
+        return finalise(out, spec, plan, manifest)
+    except OSError as exc:  # a full disk, a chunk path made a folder, ...
+        name = getattr(exc, "filename2", None) or exc.filename  # os.replace: the target
+        where = f": {name}" if name else ""
+        raise SweepFailed(f"stopped by {type(exc).__name__} ({_cut(exc.strerror or exc, 200)}"
+                          f"{where}); the finished chunks are kept, rerun to resume") \
+            from None
 
 
 def _run_on_dask(todo, task, record, workers, client, prefix: str = "chunk") -> None:
     from dask.distributed import Client, as_completed
 
     own = None
+    futs: dict = {}
     if client is None:
 
         # no dashboard and no HTTP routes: only the Dask comms listen, on 127.0.0.1
-        own = local_cluster(workers)
+        own = local_cluster(pool_size(workers, len(todo)))  # never more workers than chunks
         client = Client(own, set_as_default=False)
     try:
         # one Numba thread per single-threaded Dask worker: no oversubscription
@@ -974,6 +981,14 @@ def _run_on_dask(todo, task, record, workers, client, prefix: str = "chunk") -> 
                                   f"{_cut(exc, 200)}); the finished chunks are kept, rerun "
                                   "to resume") from exc
             record(i, df)
+    except KeyboardInterrupt:
+        if own is not None:  # stop the workers now (they ignore Ctrl-C), without a word
+            for f in futs:
+                f.cancel()
+            client.close()
+            own.abort()
+            own = None
+        raise
     finally:
         if own is not None:
             client.close()

@@ -1,7 +1,8 @@
 """The arena's league table and figures, written by ``suspensionlab compare --out DIR``.
 
-Files (every one written atomically into a directory claimed for ``compare``,
-:mod:`suspensionlab.infra.outdir`):
+Files (the league is built in a temporary sibling of the directory and swapped in as a
+whole, so a folder never holds two leagues; a folder holding files of the user's is refused;
+one ``compare`` at a time writes a folder: :mod:`suspensionlab.infra.outdir`):
 
 - ``runs.csv``: one row per run (:func:`suspensionlab.studies.compare.run.compare`);
 - ``league.csv``, ``league.md``, ``league.html``: mean and spread over seeds per controller,
@@ -311,7 +312,6 @@ def write_league(df, out: str | Path, params=None,
         The vehicle the runs are of.
     """
 
-    out = outdir.claim(out, "compare")
     lg = league(df)
     md = league_markdown(lg)
     if vehicle == "full":
@@ -319,24 +319,24 @@ def write_league(df, out: str | Path, params=None,
     names = ["runs.csv", "league.csv", "league.md", "league.html"]
     figs = relative_figures(lg)
     figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg,))
-    iso = [r for r in dict.fromkeys(df.road) if r.lower().startswith("iso")]
-    spectral = (spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params)
-                if iso and vehicle != "full" else {})
-    if spectral:
-        figs["psd"] = (fig_psd, (spectral, iso[0]))
-        figs["transmissibility"] = (fig_transmissibility, (spectral, iso[0]))
-    files = names + [f"figures/{k}.{e}" for k in figs for e in ("png", "svg")]
-    outdir.check_free(out, files)
-    outdir.record(out, files)
-    outdir.atomic_write(out / "runs.csv", lambda f: df.to_csv(f, index=False))
-    outdir.atomic_write(out / "league.csv", lambda f: lg.to_csv(f, index=False))
-    outdir.atomic_write(out / "league.md", lambda f: f.write(md))
-    outdir.atomic_write(out / "league.html", lambda f: f.write(league_html(md)))
-    (out / "figures").mkdir(exist_ok=True)
+    # a league is replaced as a whole or not at all: built in a temporary sibling, swapped in
+    with outdir.command_output(out, "compare", whole=True) as out, \
+            outdir.staged(out, "compare") as stage:
+        iso = [r for r in dict.fromkeys(df.road) if r.lower().startswith("iso")]
+        spectral = (spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params)
+                    if iso and vehicle != "full" else {})
+        if spectral:
+            figs["psd"] = (fig_psd, (spectral, iso[0]))
+            figs["transmissibility"] = (fig_transmissibility, (spectral, iso[0]))
+        outdir.atomic_write(stage / "runs.csv", lambda f: df.to_csv(f, index=False))
+        outdir.atomic_write(stage / "league.csv", lambda f: lg.to_csv(f, index=False))
+        outdir.atomic_write(stage / "league.md", lambda f: f.write(md))
+        outdir.atomic_write(stage / "league.html", lambda f: f.write(league_html(md)))
+        (stage / "figures").mkdir(exist_ok=True)
+        for k, (fn, args) in figs.items():
+            save_both(fn(*args), stage / "figures" / k)
     written = {n: out / n for n in names}
-    for k, (fn, args) in figs.items():
-        png, _ = save_both(fn(*args), out / "figures" / k)
-        written[k] = png
+    written.update({k: out / "figures" / f"{k}.png" for k in figs})
     return written
 
 

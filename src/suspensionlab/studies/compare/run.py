@@ -22,7 +22,8 @@ import numpy as np
 
 from ...api import simulate
 from ...controllers.registry import run_registered, snapshot
-from ...infra.parallel import connect, process_pool
+from ...infra.checks import check_work_size
+from ...infra.parallel import check_workers, connect, pool_size, process_pool
 from ...model.params import Params
 from ...model.valve import rated_current_mA
 from ...presets import resolve_params
@@ -129,12 +130,22 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
     if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, (int, float))
                               or not 0 < t_end <= 600):
         raise ValueError(f"t_end must be a number of seconds in (0, 600] (got {t_end!r})")
-    jobs = []
-    for text, sp in zip(texts, specs):
+    ends = []
+    for sp in specs:
         end = sp.default_t_end() if t_end is None else float(t_end)
         if end > 600:
             raise ValueError(f"road {sp.text!r} lasts {end:g} s; the arena runs at most 600 s "
                              "per road (shorten it with :len=)")
+        ends.append(end)
+    # the size, before a single job is made: work too large to finish is refused up front
+    per_road = [int(seeds) if sp.seeded and not sp.seed_given else 1 for sp in specs]
+    n_runs = sum(per_road) * len(ctrls) * len(bud)
+    check_work_size(f"the league: {len(ctrls)} controllers x {sum(per_road)} roads and seeds "
+                    f"x {len(bud)} budgets = {n_runs} runs", n_runs,
+                    sum(n * e for n, e in zip(per_road, ends)) * len(ctrls) * len(bud),
+                    "league", each=f" of {max(ends):g} s at most")
+    jobs = []
+    for text, sp, end in zip(texts, specs, ends):
         own = sp.kwargs.get("seed", 0) if sp.seed_given else None
         for s in range(int(seeds) if sp.seeded and own is None else 1):
             for c in ctrls:
@@ -233,8 +244,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
     else:
         prm = resolve_params(params)
     jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
+    check_workers(workers)  # at most MAX_WORKERS, and never more processes than runs
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     done = 0
 
@@ -266,7 +276,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         from concurrent.futures import as_completed as completed
 
 
-        with process_pool(workers) as ex:
+        with process_pool(pool_size(workers, len(jobs))) as ex:
             snap = snapshot({j.controller for j in jobs})
             futs = {ex.submit(run_registered, snap, run_job, j, prm): i
                     for i, j in enumerate(jobs)}
