@@ -401,8 +401,29 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     ``out`` follows the output-directory rule of :mod:`suspensionlab.infra.outdir`: it is created
     if missing, and an existing directory is replaced only if it is a previous report
     holding nothing else; otherwise :class:`~suspensionlab.infra.outdir.OutputDirError` is raised
-    before any work starts.
+    before any work starts. One command at a time writes it (a lock); an interrupted run
+    leaves the previous report, or no folder at all.
+
+    Parameters
+    ----------
+    out : Path
+        The report directory.
+    quick : bool
+        Coarser output grid, fewer sweep frequencies.
+    params : Params, optional
+        The parameters (default: the calibrated defaults).
+    progress : callable(str), optional
+        Called with a message after each step.
+    total : callable(int), optional
+        Called once with the number of steps.
     """
+    with _outdir.command_output(out, "reproduce", whole=True) as out:
+        return _write_report(out, quick, params, progress, total)
+
+
+def _write_report(out: Path, quick: bool, params: Params | None,
+                  progress: Callable[[str], None] | None,
+                  total: Callable[[int], None] | None) -> dict[str, Any]:
 
     prm = params or Params()
     plan = Plan.quick() if quick else Plan.full()
@@ -410,11 +431,7 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     if total:
         total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 18)
     t0 = time.perf_counter()
-    # the output rule (suspensionlab.infra.outdir), checked before the work: refuse a folder that
-    # holds anything reproduce did not write, or that cannot be written
-    out = _outdir.claim(out, "reproduce")
-    _outdir.check_replaceable(out)
-    tmp = _outdir.make_temp_dir(out)
+    tmp = _outdir.make_temp_dir(out)  # out: claimed, locked and replaceable (write_report)
     try:
         runs, sweep = run_all(plan, prm, progress)
         # the cases once more under the other reading of eq. 2 (errata E4); the sweep and the

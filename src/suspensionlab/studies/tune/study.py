@@ -51,7 +51,7 @@ from ...controllers.registry import run_registered, snapshot
 from ...hardware import Hardware
 from ...infra import outdir
 from ...infra.checks import SpecError
-from ...infra.parallel import check_scheduler, connect, process_pool
+from ...infra.parallel import check_reachable, check_workers, connect, pool_size, process_pool
 from ...model.params import ParameterError, Params
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
@@ -400,6 +400,7 @@ class _Evaluator:
         self.spec_json = spec.canonical()
         self.snap = snapshot([spec.study.controller])  # a user's controller travels too
         self.workers, self.scheduler = workers, scheduler
+        self.trials = spec.study.trials
         self._stack = contextlib.ExitStack()
 
     def __enter__(self) -> _Evaluator:
@@ -409,7 +410,9 @@ class _Evaluator:
             self.client = self._stack.enter_context(contextlib.closing(connect(self.scheduler)))
         elif self.scheduler is None and self.workers > 1:
 
-            self.pool = self._stack.enter_context(process_pool(self.workers))
+            # never more processes than trials
+            self.pool = self._stack.enter_context(
+                process_pool(pool_size(self.workers, self.trials)))
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -450,9 +453,7 @@ def _evaluate_batch(ev: _Evaluator, jobs: list[dict[str, float]], trials: list,
 
 
 def _check_workers(workers: Any) -> int:
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 512:
-        raise ValueError(f"workers must be a whole number from 1 to 512 (got {workers!r})")
-    return workers
+    return check_workers(workers)  # the shared rule (suspensionlab.infra.parallel)
 
 
 def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
@@ -486,17 +487,23 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
     TuneFailed
         A worker crashed or a write failed; the finished trials are kept, rerun to resume.
     """
-    import optuna
-
-
     if not isinstance(spec, TuneSpec):
         spec = load_spec(spec)
     workers = _check_workers(workers)
     try:
-        check_scheduler(scheduler)
+        check_reachable(scheduler)  # within the connect timeout, before anything is written
+    except SpecError:
+        raise
     except ValueError as exc:
         raise SpecError(str(exc)) from None
-    out = outdir.claim(out, "tune")
+    with outdir.command_output(out, "tune") as out:  # one command per folder at a time
+        return _run_into(spec, out, workers, scheduler, progress)
+
+
+def _run_into(spec: TuneSpec, out: Path, workers: int, scheduler: str | None,
+              progress: Callable[[int, int], None] | None):
+    import optuna
+
     outdir.check_free(out, [STUDY_DB, LOCK, *OUTPUTS])
     outdir.record(out, [STUDY_DB, f"{STUDY_DB}-journal", f"{STUDY_DB}-wal", f"{STUDY_DB}-shm",
                         LOCK])
@@ -548,7 +555,11 @@ def export(spec: TuneSpec | str | Path, out: str | Path, number: int) -> Path:
         spec = load_spec(spec)
     if isinstance(number, bool) or not isinstance(number, int) or number < 0:
         raise ValueError(f"--export must be a trial number >= 0 (got {number!r})")
-    out = outdir.claim(out, "tune")
+    with outdir.command_output(out, "tune") as out:
+        return _export_from(spec, out, number)
+
+
+def _export_from(spec: TuneSpec, out: Path, number: int) -> Path:
     with _study_lock(out):
         study = _open_study(spec, out, create=False)
         df = trials_frame(study, spec)
