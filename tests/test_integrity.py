@@ -317,12 +317,16 @@ def test_compare_never_starts_more_workers_than_runs(monkeypatch):
 def test_a_league_too_large_to_finish_is_refused_with_its_size():
     from suspensionlab.studies.compare.run import plan
 
-    roads = ",".join(f"iso:{c}@20:len=12000" for c in "ABCDEF")  # 600 s each
-    with pytest.raises(ValueError, match=r"96000 runs .*5\.76e\+07 simulated seconds: at "
-                                         r"most 1e\+07"):
-        plan("passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc", roads, seeds=1000)
-    r = invoke("compare", "--roads", roads, "--seeds", "1000")
-    assert r.exit_code == 2 and "simulated seconds" in r.output
+    # the league: 6 roads x 1000 seeds x 8 controllers x 2 budgets of 600 s each
+    roads = ",".join(f"iso:{c}@20" for c in "ABCDEF")
+    ctrls = "passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc"
+    with pytest.raises(ValueError, match=r"= 96000 runs of 600 s at most = 5\.76e\+07 "
+                                         r"simulated seconds: at most 1e\+07 per league"):
+        plan(ctrls, roads, seeds=1000, t_end=600.0)
+    assert len(plan(ctrls, roads, seeds=10, t_end=600.0)) == 960  # 5.76e5 s: accepted
+    r = invoke("compare", "--controllers", ctrls, "--seeds", "1000",
+               "--roads", ",".join(f"iso:{c}@20:len=2600" for c in "ABCDEF"))
+    assert r.exit_code == 2 and "1.25e+07 simulated seconds" in " ".join(r.output.split())
 
 
 @pytest.fixture
