@@ -258,38 +258,36 @@ high = 330.0
 """
 
 
-def test_a_normal_sweep_is_quiet_and_leaves_no_scratch(tmp_path):
+def test_ctrl_c_of_a_sweep_is_one_line_and_the_resumed_sweep_is_quiet(tmp_path):
+    """Ctrl-C as a terminal sends it (to the driver and its Dask workers): one line, exit
+    130, no worker traceback; the rerun finishes with no warning, and neither leaves
+    $TMPDIR/dask-scratch-space behind."""
     spec = tmp_path / "s.toml"
-    spec.write_text(SWEEP.format(samples=2))
-    tmp = tmp_path / "tmp"
+    spec.write_text(SWEEP.format(samples=40))
+    out, tmp = tmp_path / "out", tmp_path / "tmp"
     tmp.mkdir()
-    r = subprocess.run([sys.executable, "-m", "suspensionlab", "sweep", str(spec), "--out",
-                        str(tmp_path / "out"), "--workers", "2"], capture_output=True,
-                       text=True, timeout=300, env={**os.environ, "TMPDIR": str(tmp)})
-    assert r.returncode == 0, r.stderr
-    assert "WARNING" not in r.stderr and "still alive" not in r.stderr, r.stderr
-    assert list(tmp.iterdir()) == []  # no dask-scratch-space
-
-
-def test_ctrl_c_of_a_sweep_is_one_line(tmp_path):
-    spec = tmp_path / "s.toml"
-    spec.write_text(SWEEP.format(samples=400))
-    out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "suspensionlab", "sweep", str(spec), "--out",
-                          str(out), "--workers", "2"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    cmd = [sys.executable, "-m", "suspensionlab", "sweep", str(spec), "--out", str(out),
+           "--workers", "2"]
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True, env=env)
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and p.poll() is None and not any(
             (out / "chunks").glob("*.parquet")):
-        time.sleep(0.2)
-    os.killpg(p.pid, signal.SIGINT)  # as a terminal does: the driver and its workers
+        time.sleep(0.1)
+    os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "WARNING" not in err, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("interrupted:"), err
-    assert not O.lock_path(out).exists()
+    assert not O.lock_path(out).exists() and list(tmp.iterdir()) == []
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "WARNING" not in r.stderr and "still alive" not in r.stderr, r.stderr
+    assert list(tmp.iterdir()) == []  # no dask-scratch-space
+    assert len(pd.read_parquet(out / "runs.parquet")) == 40
 
 
 # --- item 16: workers, size, scheduler ------------------------------------------------------

@@ -983,8 +983,7 @@ def _run_on_dask(todo, task, record, workers, client, prefix: str = "chunk") -> 
             record(i, df)
     except KeyboardInterrupt:
         if own is not None:  # stop the workers now (they ignore Ctrl-C), without a word
-            for f in futs:
-                f.cancel()
+            # (no cancel first: a worker logs a warning for each task cancelled under it)
             client.close()
             own.abort()
             own = None
