@@ -18,8 +18,11 @@ A module of its own, so that ``import suspensionlab`` does not import distribute
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 import shutil
+import signal
 import tempfile
 from typing import Any
 
@@ -81,6 +84,12 @@ class LocalCluster(SpecCluster):
         for w in list(self.workers.values()):
             if isinstance(w, PatientNanny):
                 w.patience = 1.0
+            # killed first: a worker asked to close logs a warning per task it cancels
+            w.auto_restart = False
+            pid = getattr(w, "pid", None)
+            if pid:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
         quiet = [logging.getLogger(n) for n in ("distributed", "distributed.nanny")]
         levels = [lg.level for lg in quiet]
         for lg in quiet:

@@ -352,8 +352,9 @@ def _remove_listed(d: Path) -> list[str]:
 
 def clean_stale(out: str | Path) -> list[Path]:
     """Remove what a killed earlier run left: hidden siblings ``.NAME.tmp-PID-*`` (a report
-    being built) and ``.NAME.old-PID-*`` (the report it was replacing), and temporary files
-    ``.FILE.tmp-PID-*`` of atomic writes inside ``out``, when process PID is gone.
+    being built) and ``.NAME.old-PID-*`` (the report it was replacing), its stale lock
+    ``.NAME.lock`` (:func:`locked`), and temporary files ``.FILE.tmp-PID-*`` of atomic writes
+    inside ``out``, when process PID is gone.
 
     If ``out`` itself is missing and a dead run's ``.old`` sibling exists (killed between the
     two renames of a swap), that previous report is renamed back rather than removed.
@@ -381,6 +382,14 @@ def clean_stale(out: str | Path) -> list[Path]:
                 with contextlib.suppress(OSError):
                     p.unlink()
             done.append(p)
+    lp = lock_path(out)
+    if os.path.lexists(lp) and lp not in _HELD:
+        with _locked(lp.parent):  # a killed run's lock (same host, process gone)
+            info = _read_lock(lp)
+            if info and _lock_is_stale(info):
+                with contextlib.suppress(OSError):
+                    lp.unlink()
+                    done.append(lp)
     if out.is_dir():
         dirs = [out] + sorted({(out / f).parent for f in _safe_listed(out)} - {out})
         for d in dirs:

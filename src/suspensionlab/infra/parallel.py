@@ -7,6 +7,7 @@ light.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing as mp
 import os
@@ -67,6 +68,25 @@ def _worker_init(parent: int, direct: bool = True) -> None:
 START_METHODS = ("fork", "spawn", "forkserver")
 
 
+class Pool(ProcessPoolExecutor):
+    """A ProcessPoolExecutor that, left by Ctrl-C (or SystemExit), stops at once: the work not
+    started is cancelled and the workers (which ignore SIGINT) are terminated, instead of
+    finishing every queued task before the driver may exit."""
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            procs = list((getattr(self, "_processes", None) or {}).values())
+            self.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                with contextlib.suppress(OSError, AttributeError, ValueError):
+                    p.terminate()  # SIGTERM: a worker dies without a traceback
+            for p in procs:
+                with contextlib.suppress(OSError, AttributeError, ValueError, AssertionError):
+                    p.join(5.0)
+            return False
+        return super().__exit__(exc_type, exc, tb)
+
+
 def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolExecutor:
     """A process pool whose workers exit when this process dies.
 
@@ -91,8 +111,8 @@ def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolEx
         raise ValueError(f"start method must be one of {', '.join(START_METHODS)} (got "
                          f"{method!r}; from SUSPENSIONLAB_START_METHOD?)")
     ctx = mp.get_context(method)
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(os.getpid(), method != "forkserver"))
+    return Pool(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                initargs=(os.getpid(), method != "forkserver"))
 
 
 MAX_WORKERS = 512

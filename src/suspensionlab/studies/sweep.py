@@ -984,8 +984,8 @@ def _run_on_dask(todo, task, record, workers, client, prefix: str = "chunk") -> 
     except KeyboardInterrupt:
         if own is not None:  # stop the workers now (they ignore Ctrl-C), without a word
             # (no cancel first: a worker logs a warning for each task cancelled under it)
-            client.close()
             own.abort()
+            client.close()
             own = None
         raise
     finally:

@@ -416,7 +416,7 @@ class _Evaluator:
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self._stack.close()
+        self._stack.__exit__(*exc)  # the pool sees a Ctrl-C: it stops its workers at once
 
     def map(self, jobs: list[dict[str, float]]) -> list[dict[str, Any]]:
         if self.client is not None:
