@@ -85,7 +85,8 @@ class LocalCluster(SpecCluster):
             if isinstance(w, PatientNanny):
                 w.patience = 1.0
             # killed first: a worker asked to close logs a warning per task it cancels
-            w.auto_restart = False
+            with contextlib.suppress(AttributeError):
+                w.close_gracefully(reason="interrupted")  # no restart of the killed worker
             pid = getattr(w, "pid", None)
             if pid:
                 with contextlib.suppress(OSError):
