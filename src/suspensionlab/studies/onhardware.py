@@ -31,7 +31,7 @@ import pandas as pd
 from .. import presets
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
-from ..infra.parallel import process_pool
+from ..infra.parallel import pool_size, process_pool
 from ..model.params import Params
 from ..road.events import parse_road_spec
 from ..scoring.scores import SCORE_KEYS, empty_scores, scores
@@ -152,7 +152,7 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
     if workers <= 1:
         rows = [_job(j) for j in jobs]
     else:
-        with process_pool(workers) as ex:
+        with process_pool(pool_size(workers, len(jobs))) as ex:
             rows = list(ex.map(partial(run_registered, snapshot(), _job), jobs))
     df = pd.DataFrame(rows)
     pas = df[df.system == "passive"].set_index(["road", "rate_hz"])

@@ -58,7 +58,7 @@ import numpy as np
 from ..api import simulate
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
-from ..infra.parallel import connect, process_pool
+from ..infra.parallel import check_workers, connect, pool_size, process_pool
 from ..model.params import Params
 from ..presets import resolve_params
 from ..road.events import parse_road_spec
@@ -424,8 +424,7 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
                 not all(isinstance(p, Params) for p in plants):
             raise ValueError("plants must be a non-empty list of Params")
         n_var = len(plants)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
+    check_workers(workers)  # the shared cap (suspensionlab.infra.parallel)
     hws = [resolve_hardware(hardware, d) for _, _, d in ents]
     # the size, before any variant is built or run
     total = len(ents) * n_var * len(rds)
@@ -483,7 +482,7 @@ def run(entries: Sequence[tuple[str, str, Params]], roads: Sequence[str] | str,
         from concurrent.futures import as_completed as completed
 
 
-        with process_pool(workers) as ex:
+        with process_pool(pool_size(workers, len(chunks))) as ex:
             snap = snapshot()
             for fut in completed([ex.submit(run_registered, snap, _run_chunk, c)
                                   for c in chunks]):
