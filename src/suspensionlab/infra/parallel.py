@@ -7,6 +7,7 @@ light.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing as mp
 import os
@@ -18,6 +19,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from .checks import SpecError, one_line
+from .interrupt import ignore_here
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
@@ -48,7 +50,9 @@ def _watch_parent(parent: int, direct: bool = True) -> None:
 
 def _worker_init(parent: int, direct: bool = True) -> None:
     """Pool worker start-up: die with the owner, even if it is killed with SIGKILL (it then
-    cannot shut its pool down, and the workers would compute on for minutes)."""
+    cannot shut its pool down, and the workers would compute on for minutes), and leave
+    Ctrl-C to the owner (a worker's own KeyboardInterrupt would print a traceback each)."""
+    ignore_here()
     if direct and sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
@@ -62,6 +66,25 @@ def _worker_init(parent: int, direct: bool = True) -> None:
 
 
 START_METHODS = ("fork", "spawn", "forkserver")
+
+
+class Pool(ProcessPoolExecutor):
+    """A ProcessPoolExecutor that, left by Ctrl-C (or SystemExit), stops at once: the work not
+    started is cancelled and the workers (which ignore SIGINT) are terminated, instead of
+    finishing every queued task before the driver may exit."""
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            procs = list((getattr(self, "_processes", None) or {}).values())
+            self.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                with contextlib.suppress(OSError, AttributeError, ValueError):
+                    p.terminate()  # SIGTERM: a worker dies without a traceback
+            for p in procs:
+                with contextlib.suppress(OSError, AttributeError, ValueError, AssertionError):
+                    p.join(5.0)
+            return False
+        return super().__exit__(exc_type, exc, tb)
 
 
 def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolExecutor:
@@ -88,8 +111,43 @@ def process_pool(workers: int, start_method: str | None = None) -> ProcessPoolEx
         raise ValueError(f"start method must be one of {', '.join(START_METHODS)} (got "
                          f"{method!r}; from SUSPENSIONLAB_START_METHOD?)")
     ctx = mp.get_context(method)
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(os.getpid(), method != "forkserver"))
+    return Pool(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                initargs=(os.getpid(), method != "forkserver"))
+
+
+MAX_WORKERS = 512
+"""Worker processes a command may start (``--workers``): far above any machine's cores, far
+below what would exhaust a machine's processes."""
+
+
+def check_workers(workers: object, what: str = "workers") -> int:
+    """``workers`` if it is a whole number from 1 to :data:`MAX_WORKERS`; else ValueError.
+
+    Parameters
+    ----------
+    workers : int
+        The number of worker processes asked for.
+    what : str
+        The argument's name in the message.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or \
+            not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"{what} must be a whole number from 1 to {MAX_WORKERS} (got "
+                         f"{one_line(repr(workers), 40)})")
+    return workers
+
+
+def pool_size(workers: int, tasks: int) -> int:
+    """The processes to start for ``tasks`` pieces of work: never more than the pieces.
+
+    Parameters
+    ----------
+    workers : int
+        The processes asked for (:func:`check_workers`).
+    tasks : int
+        The pieces of work.
+    """
+    return max(1, min(check_workers(workers), int(tasks)))
 
 
 CONNECT_TIMEOUT = 5.0
@@ -127,15 +185,76 @@ def check_scheduler(address: str | None) -> None:
                                  f"network address; {hint}")
 
 
+def _handshake(address: str, timeout: float) -> None:
+    """Open a Dask comm to ``address`` and close it, within ``timeout`` s: a port that
+    accepts TCP but never answers Dask's handshake would otherwise hang Client() for good
+    (distributed waits for the handshake without a deadline)."""
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def probe() -> None:
+        comm = await asyncio.wait_for(comm_connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    err: list[BaseException] = []
+
+    def go() -> None:
+        try:
+            asyncio.run(probe())
+        except BaseException as exc:  # noqa: BLE001 - reported by the caller
+            err.append(exc)
+
+    # a thread of its own: the caller may already run an event loop (Jupyter)
+    t = threading.Thread(target=go, name="suspensionlab-scheduler-probe", daemon=True)
+    t.start()
+    t.join(timeout + 1.0)
+    if t.is_alive():
+        raise TimeoutError(f"no Dask handshake within {timeout:g} s")
+    if err:
+        exc = err[0]
+        if isinstance(exc, asyncio.TimeoutError):
+            raise TimeoutError(f"no Dask handshake within {timeout:g} s") from None
+        raise exc
+
+
+def check_reachable(address: str | None, timeout: float | None = None) -> None:
+    """Refuse, within ``timeout`` s (default :data:`CONNECT_TIMEOUT`), a scheduler address
+    that is invalid or where no Dask server answers; None and "inprocess" pass. For a
+    command to call before it writes anything.
+
+    Parameters
+    ----------
+    address : str, optional
+        The ``--scheduler`` value.
+    timeout : float, optional
+        Seconds to wait for the Dask handshake.
+    """
+    if address is None or address == "inprocess":
+        return
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    check_scheduler(address)
+    if address.startswith("inproc"):
+        return
+    try:
+        _handshake(address, timeout)
+    except Exception as exc:  # noqa: BLE001 - any failure to connect is one sentence
+        raise _unreachable(address, timeout, exc) from None
+
+
+def _unreachable(address: str, timeout: float, exc: BaseException) -> SchedulerError:
+    return SchedulerError(f"cannot reach the Dask scheduler {address} within {timeout:g} s "
+                          f"({type(exc).__name__}: {one_line(str(exc), 120)}); start it, "
+                          "check the address, or use --scheduler inprocess")
+
+
 def connect(address: str, timeout: float | None = None):
     """A client of the scheduler at ``address``, or SchedulerError within ``timeout`` s."""
     from dask.distributed import Client
 
     timeout = CONNECT_TIMEOUT if timeout is None else timeout
-    check_scheduler(address)
+    check_reachable(address, timeout)
     try:
         return Client(address, timeout=timeout, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 - any failure to connect is one sentence
-        raise SchedulerError(f"cannot reach the Dask scheduler {address} within {timeout:g} "
-                             f"s ({type(exc).__name__}: {one_line(str(exc), 120)}); start it, "
-                             "check the address, or use --scheduler inprocess") from None
+        raise _unreachable(address, timeout, exc) from None
