@@ -44,7 +44,7 @@ def test_lqr_gain_is_python_controls():
     prm = Params()
     A, B, _ = lqr.linear_model(prm)
     Q, R = lqr.weights(prm)
-    K, _, _ = control.lqr(A, B, Q, R)
+    K, _, _ = control.lqr(A, B, 0.5 * (Q + Q.T), R, method="scipy")  # the pinned solver
     assert np.allclose(lqr.design(prm), np.ravel(K))
     # the design is stabilising
     assert np.all(np.linalg.eigvals(A - B @ np.atleast_2d(K)).real < 0)

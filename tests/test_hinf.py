@@ -74,9 +74,15 @@ def test_design_is_hinfsyns_and_its_closed_loop_has_that_gamma(control, design):
     P = hinf.generalised_plant(Params())
     _, _, gamma, _ = control.hinfsyn(P, hinf.N_M, 1)
     assert design.source == "hinfsyn" and design.gamma == pytest.approx(gamma, rel=1e-12)
-    for K, rtol in ((design.K_opt, 1e-3), (design.K, 1e-3)):  # hinfsyn's, then the compiled
+    for K in (design.K_opt, design.K):  # hinfsyn's, then the compiled
         cl = P.lft(K)  # positive feedback u = K y, python-control's convention for hinfsyn
         assert np.all(np.linalg.eigvals(cl.A).real < 0)
+        # The optimal K has a pole near -5e11 rad/s, so its closed loop's A has a condition
+        # number near 5e13 and SLICOT AB13DD's norm (peak at DC, -C A^-1 B) carries a rounding
+        # error up to eps cond(A), about 1 %: it reads 0.9248 for gamma 0.9231 (the DC gain in
+        # 50-digit arithmetic is gamma to 1e-9). The compiled (residualised) loop has cond(A)
+        # near 1e6, so its norm is gamma to 1e-3.
+        rtol = max(1e-3, np.finfo(float).eps * np.linalg.cond(cl.A))
         assert control.linfnorm(cl)[0] == pytest.approx(gamma, rel=rtol)
     # one pole at infinity residualised: order 6, padded to the compiled 7
     assert design.K_opt.nstates == 7 and design.K.nstates == 6

@@ -103,6 +103,11 @@ def weights(prm) -> tuple[np.ndarray, np.ndarray]:
     return Q, R
 
 
+METHOD = "scipy"
+"""python-control's Riccati solver for the LQR: always SciPy's (never slycot's), so that a
+result does not depend on what else is installed."""
+
+
 def design(prm) -> np.ndarray:
     """The LQR gain K (1 x 6, mA per SI unit of z) by python-control's ``lqr``.
 
@@ -129,7 +134,9 @@ def design(prm) -> np.ndarray:
     Q, R = weights(prm)
     Q = 0.5 * (Q + Q.T)  # symmetric to the last bit (python-control checks it exactly)
     try:
-        K, _, _ = control.lqr(A, B, Q, R)
+        # SciPy's solver, whether or not slycot is installed: python-control would pick
+        # SLICOT's SB02MD when it is, and the gains then differ in the 4th digit (issue 20)
+        K, _, _ = control.lqr(A, B, Q, R, method=METHOD)
     except Exception as exc:  # noqa: BLE001 - a failed Riccati solve is one sentence
         raise ParameterError(f"lqr: no LQR design for these parameters ({type(exc).__name__}: "
                              f"{str(exc).splitlines()[0][:160]}); check the lqr_* maxima "
