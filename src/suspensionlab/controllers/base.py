@@ -244,6 +244,9 @@ class Controller:
         built-in baselines').
     needs_tire_damping : bool
         The controller uses the landing tire (eq. 13 divides by Ct): Ct = 0 is refused.
+    requires : callable() -> None, optional
+        Raises a one-line ImportError (naming the extra to install) when an optional package
+        the design needs is missing; every runner calls it before any work.
     """
 
     name: str
@@ -260,6 +263,8 @@ class Controller:
     gains: type[GainSet] | None = None
     #: the controller uses the landing tire (eq. 13 divides by Ct): Ct = 0 is refused
     needs_tire_damping: bool = False
+    #: raises a one-line ImportError when an optional package the design needs is missing
+    requires: Callable[[], None] | None = None
 
     @property
     def measures(self) -> tuple[str, ...]:

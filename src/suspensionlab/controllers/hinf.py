@@ -116,7 +116,8 @@ class HinfUnavailable(ValueError, ImportError):
     """The H-infinity design needs slycot (GPL, an optional extra) and it is not installed."""
 
 
-def _require_slycot() -> None:
+def require_slycot() -> None:
+    """Raise :class:`HinfUnavailable` (one line, with the install command) without slycot."""
     try:
         import slycot  # noqa: F401
     except ImportError:
@@ -463,7 +464,7 @@ def design(prm) -> Design:
     ValueError
         No controller is found, or the design misses its checks.
     """
-    _require_slycot()
+    require_slycot()
     import control
     from scipy import linalg
 
@@ -653,4 +654,5 @@ register(Controller("hinf", "H-infinity output feedback (travel, vs, PL) on the 
                     tuning="hinfsyn's optimal controller (checked) for the LQR's Bryson maxima "
                     "(lqr_* params), a 20 Hz low-pass on the acceleration, the road and "
                     "sensor-noise scales and a friction-sector and flow-gain uncertainty (hinf_* "
-                    "params; chosen on the arena's roads); order 6"), builtin=True)
+                    "params; chosen on the arena's roads); order 6", requires=require_slycot),
+         builtin=True)

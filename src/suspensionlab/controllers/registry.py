@@ -27,6 +27,7 @@ The law's calling convention (docs/controllers.md has a worked example)::
 
 from __future__ import annotations
 
+import dis
 import hashlib
 import importlib
 import importlib.metadata
@@ -41,6 +42,7 @@ from typing import Any
 
 import cloudpickle
 import numpy as np
+from numba.core.registry import CPUDispatcher
 
 from ..infra.checks import did_you_mean, shown
 from ..model.gains import GainError, GainSet, declare, withdraw
@@ -50,7 +52,7 @@ from .base import BASE_OUTPUTS, MEASURABLE, Controller, Law, no_projection, no_s
 
 __all__ = ["register", "unregister", "get", "names", "CONTROLLERS", "ENTRY_POINT_GROUP",
            "snapshot", "restore", "run_registered", "is_builtin", "load_module",
-           "load_plugins"]
+           "load_plugins", "check_law", "undeclared_reads", "require_available"]
 
 #: The entry-point group of controller plugins. Each entry point names a :class:`Controller`,
 #: or a callable that registers its controllers (and may return one to register).
@@ -200,6 +202,9 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
         if clash:  # a field, or a derived quantity such as W or b3: its name would win
             raise ValueError(f"{name}: gain names {clash} are parameters of the plant; "
                              "rename them (e.g. prefix the controller's name)")
+    if not builtin:
+        check_law(ctrl)
+    if ctrl.gains is not None:
         try:
             declare(name, ctrl.gains)
         except GainError as exc:
@@ -212,6 +217,95 @@ def register(controller: Controller | str, law: Any = None, *, measures: tuple[s
     else:
         _BUILTIN.discard(name)
     return ctrl
+
+
+# the law's arguments, in order: the measurements are the 2nd of the law and of signals
+_ARITY = {"law": 6, "signals": 7, "project": 2}
+
+
+def _compiled_or_refuse(name: str, what: str, fn: Any) -> None:
+    if not isinstance(fn, CPUDispatcher):
+        raise TypeError(f"{name}: {what} must be a compiled function (numba.njit), got "
+                        f"{shown(fn)}")
+    n = fn.py_func.__code__.co_argcount
+    if n != _ARITY[what]:
+        raise TypeError(f"{name}: {what} takes {n} arguments; the calling convention is "
+                        f"{_ARITY[what]} (docs/controllers.md)")
+
+
+def undeclared_reads(fn: Any, measures: tuple[str, ...]) -> list[str]:
+    """The measurements a compiled law reads by a constant index (``y[3]``, ``y[VU]`` with
+    ``VU`` an int of its module) without declaring them in ``measures``.
+
+    A static look at the law's bytecode, every branch included: an undeclared signal reaches
+    the law as NaN, and a law that only compares it (NaN compares false) would take one
+    branch for ever. An index computed at run time is not seen.
+
+    Parameters
+    ----------
+    fn : numba dispatcher
+        The law, or the signal law (the measurements are their 2nd argument).
+    measures : tuple of str
+        The signals declared.
+
+    Returns
+    -------
+    list of str
+        The undeclared signals it reads, in the order of :data:`MEASURABLE`.
+    """
+    py = getattr(fn, "py_func", fn)
+    code = py.__code__
+    if code.co_argcount < 2:
+        return []
+    y = code.co_varnames[1]
+    ins = [i for i in dis.get_instructions(code) if i.opname not in ("CACHE", "EXTENDED_ARG")]
+    read = set()
+    for a, b, c in zip(ins, ins[1:], ins[2:]):
+        if a.opname != "LOAD_FAST" or a.argval != y or c.opname != "BINARY_SUBSCR":
+            continue
+        k = (b.argval if b.opname == "LOAD_CONST" else
+             py.__globals__.get(b.argval) if b.opname == "LOAD_GLOBAL" else None)
+        if isinstance(k, (int, np.integer)) and not isinstance(k, bool) and \
+                -len(MEASURABLE) <= int(k) < len(MEASURABLE):
+            read.add(MEASURABLE[int(k)])
+    return [m for m in MEASURABLE if m in read and m not in measures]
+
+
+def check_law(ctrl: Controller) -> None:
+    """Refuse, with its reason, a user's controller the loop would run wrongly: a law, signal
+    law or projection that is not compiled or has the wrong number of arguments; a law named
+    like a built-in's law (compiled loops are named after the law) that is not that law; a
+    law that reads a signal it does not declare (it would read NaN).
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller being registered.
+
+    Raises
+    ------
+    TypeError
+        A function that is not compiled, or with the wrong arguments.
+    ValueError
+        A built-in's law name, or an undeclared signal read.
+    """
+    name = ctrl.name
+    lw = ctrl.law
+    for what, fn in (("law", lw.law), ("signals", lw.signals), ("project", lw.project)):
+        _compiled_or_refuse(name, what, fn)
+    builtin_laws = {_REGISTRY[b].law.name: _REGISTRY[b].law for b in _BUILTIN
+                    if b in _REGISTRY}
+    # (replacing the built-in controller of that very name, replace=True, is allowed: warned)
+    if lw.name in builtin_laws and lw.name != name and lw.law is not builtin_laws[lw.name].law:
+        raise ValueError(f"{name}: its law is named {lw.name!r}, the name of a built-in "
+                         "controller's law (compiled loops are named after it); name the Law "
+                         f"after the controller, e.g. Law({name!r}, ...)")
+    for what, fn in (("law", lw.law), ("signal law", lw.signals)):
+        bad = undeclared_reads(fn, lw.measures)
+        if bad:
+            raise ValueError(f"{name}: the {what} reads {', '.join(bad)} (y[...]) but measures "
+                             f"declares only ({', '.join(lw.measures)}); an undeclared signal "
+                             "reaches the law as NaN: add it to measures")
 
 
 def unregister(name: str) -> None:
@@ -339,6 +433,30 @@ def get(name: str) -> Controller:
     except KeyError:
         raise ValueError(f"unknown controller {name!r}{did_you_mean(name, _REGISTRY)}; "
                          f"choose one of {', '.join(sorted(_REGISTRY))}") from None
+
+
+def require_available(names: Iterable[str]) -> None:
+    """Refuse up front, with the controller's one-line message, a run of a controller whose
+    optional dependency is missing (the H-infinity design without slycot): every runner
+    calls it before any work, so a league or a study never runs to a row of NaN.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The systems to run (``"passive"`` and unknown names are skipped: they are refused
+        elsewhere).
+
+    Raises
+    ------
+    ImportError
+        The controller's own message (a ValueError too for ``hinf``), e.g. ``the hinf
+        controller needs slycot (GPL, an optional extra): pip install "suspensionlab[hinf]"``.
+    """
+    load_plugins()
+    for n in names:
+        c = _REGISTRY.get(n.lower()) if isinstance(n, str) else None
+        if c is not None and c.requires is not None:
+            c.requires()
 
 
 def is_builtin(name: str) -> bool:

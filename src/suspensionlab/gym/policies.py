@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.registry import require_available
 from ..hardware import estimator as _est
 from ..hardware.ecu import kalman_correct, kalman_predict, quantise, valve_model
 from ..model.layout import AP
@@ -42,6 +43,7 @@ class ControllerPolicy:
 
     def __init__(self, system: str, env: QuarterCarEnv, params=None):
         sysm = get_system(system)
+        require_available([sysm.name])
         if not sysm.is_controller:
             raise ValueError(f"{system!r} has no controller to act with")
         self.name = sysm.name

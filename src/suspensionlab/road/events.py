@@ -204,6 +204,12 @@ class RoadSpec:
         """The builder's keyword arguments as a dict."""
         return dict(self.args)
 
+    @property
+    def key(self) -> str:
+        """What the spec builds, whatever the case and order of its text: two specs with one
+        key are one road (``case1`` and ``CASE1``)."""
+        return repr((self.kind, sorted(self.args, key=lambda kv: kv[0])))
+
     def build(self, seed: int | None = None) -> Road:
         """The Road. ``seed`` is used by a seeded spec that does not fix its own seed.
 

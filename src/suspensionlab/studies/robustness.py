@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from ..api import simulate
-from ..controllers.registry import run_registered, snapshot
+from ..controllers.registry import require_available, run_registered, snapshot
 from ..hardware import Hardware
 from ..infra.parallel import connect, process_pool
 from ..model.params import Params
@@ -288,6 +288,7 @@ def _entries(entries: Sequence[Any]) -> list[tuple[str, str, Params]]:
         if not isinstance(system, str) or system.lower() not in SYSTEMS:
             raise ValueError(f"entry {label!r}: unknown system {system!r}; choose from "
                              f"{', '.join(sorted(SYSTEMS))}")
+        require_available([system])  # a missing optional extra: refused before any run
         out.append((label, system.lower(), resolve_params(design)))
     labels = [e[0] for e in out]
     twice = sorted({x for x in labels if labels.count(x) > 1})

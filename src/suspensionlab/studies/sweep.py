@@ -86,7 +86,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
-from ..controllers.registry import run_registered, snapshot
+from ..controllers.registry import require_available, run_registered, snapshot
 from ..figures.run import plt, save_both
 from ..infra import outdir
 from ..infra.checks import SpecError, did_you_mean
@@ -246,6 +246,7 @@ class SweepSection(BaseModel):
         if bad:
             raise ValueError(f"systems: unknown system {bad[0]!r}"
                              f"{did_you_mean(bad[0], known)}; registered: {', '.join(known)}")
+        require_available(self.systems)  # a missing optional extra: refused before any run
         for name in ("systems", "cases", "roads"):
             items = getattr(self, name)
             if len(set(items)) != len(items):

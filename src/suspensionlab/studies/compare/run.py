@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ...api import simulate
-from ...controllers.registry import run_registered, snapshot
+from ...controllers.registry import require_available, run_registered, snapshot
 from ...infra.parallel import connect, process_pool
 from ...model.params import Params
 from ...model.valve import rated_current_mA
@@ -79,9 +79,13 @@ def _names(value: Sequence[str] | str, what: str) -> list[str]:
     out = [str(v).strip() for v in value]
     if not out or any(not v for v in out):
         raise ValueError(f"{what}: give a non-empty, comma-separated list (got {value!r})")
-    twice = sorted({v for v in out if out.count(v) > 1})
+    # names are case-insensitive (a controller, a road kind): passive,PASSIVE is one twice
+    folded = [v.casefold() for v in out]
+    twice = [v for i, v in enumerate(out) if folded.index(folded[i]) != i]
     if twice:
-        raise ValueError(f"{what}: {', '.join(twice)} given twice")
+        first = out[folded.index(twice[0].casefold())]
+        same = "given twice" if first == twice[0] else f"and {first!r} are one (case-insensitive)"
+        raise ValueError(f"{what}: {twice[0]!r} {same}: each would be run twice")
     return out
 
 
@@ -117,8 +121,14 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
     if bad:
         raise ValueError(f"unknown controller {bad[0]!r}; choose from "
                          f"{', '.join(sorted(systems))}")
+    require_available(ctrls)  # a missing optional extra: refused before any run
     texts = _names(roads, "roads")
     specs = [parse(r) for r in texts]
+    keys = [getattr(sp, "key", t.casefold()) for t, sp in zip(texts, specs)]
+    for i, k in enumerate(keys):
+        if keys.index(k) != i:
+            raise ValueError(f"roads: {texts[i]!r} is the road {texts[keys.index(k)]!r} again: "
+                             "each would be run twice")
     if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or \
             not 1 <= seeds <= 1000:
         raise ValueError(f"seeds must be a whole number from 1 to 1000 (got {seeds!r})")

@@ -56,11 +56,12 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ...controllers import CONTROLLERS
+from ...controllers.registry import require_available
 from ...hardware import PROFILES, Hardware
 from ...infra.checks import SpecError, did_you_mean, show, show_path
 from ...model.gains import GainError, owner_of, qualify, running
@@ -193,7 +194,8 @@ class ConstraintsSection(_Strict):
         No limit cycle of the valve current (``metrics.detect_limit_cycle``).
     """
     current: bool = True
-    current_limit_mA: float | Literal["rated"] = "rated"
+    # a limit <= 0 would make every trial infeasible (or divide by zero): refused
+    current_limit_mA: Annotated[float, Field(gt=0, le=1e6)] | Literal["rated"] = "rated"
     current_of: Literal["applied", "commanded"] = "applied"
     pl: bool = True
     travel: bool = True
@@ -350,9 +352,11 @@ def _check_roads(spec: TuneSpec) -> None:
             sp = _parse(text)
         except ValueError as exc:
             raise SpecError(f"roads.specs[{i}]: {exc}") from None
-        if sp.text in given:
-            raise SpecError(f"roads.specs[{i}]: {sp.text!r} given twice")
-        given.add(sp.text)
+        key = sp.key  # case1 and CASE1 are one road
+        if key in given:
+            raise SpecError(f"roads.specs[{i}]: {sp.text!r} given twice (road specs are "
+                            "case-insensitive)")
+        given.add(key)
     if any(s < 0 for s in rs.seeds):
         raise SpecError(f"roads.seeds: seeds must be >= 0 (got {rs.seeds})")
     if len(set(rs.seeds)) != len(rs.seeds):
@@ -405,6 +409,10 @@ def _check_study(spec: TuneSpec) -> None:
     if s.controller not in CONTROLLERS:
         raise SpecError(f"study.controller: unknown controller {show(s.controller)}; choose "
                         f"from {', '.join(sorted(CONTROLLERS))}")
+    try:
+        require_available([s.controller])  # a missing optional extra: before study.db exists
+    except ImportError as exc:
+        raise SpecError(f"study.controller: {exc}") from None
     if s.population is not None and s.sampler != "nsga2":
         raise SpecError("study.population: only the nsga2 sampler has a population "
                         f"(sampler = {s.sampler!r})")
