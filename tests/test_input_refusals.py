@@ -7,6 +7,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -102,3 +103,86 @@ def test_a_tune_current_limit_at_or_below_zero_is_refused(value):
         spec_from_dict(_tiny(constraints__current_limit_mA=value))
     with pytest.raises(SpecError, match="spec.hardware.u_max_mA"):
         spec_from_dict(_tiny(hardware__u_max_mA=value))
+
+
+# ------------------------------------------- items 17, 18: the gym environments, Gymnasium's bar
+
+def _envs():
+    import suspensionlab.gym as sg
+
+    return [sg.QuarterCarEnv(road="case1", t_end=0.003),
+            sg.FullCarEnv(road="bump:0.02x1@10", t_end=0.003)]
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_gym_actions_of_another_type_or_shape_are_refused(i):
+    env = _envs()[i]
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    for bad in ("1.0", True, 1 + 0j, np.array(["1.0"] * n), np.ones(n, dtype=bool),
+                np.ones(n, dtype=complex), [None] * n):
+        with pytest.raises(TypeError, match="action must be"):
+            env.step(bad)
+    for bad in (np.zeros(n + 1), np.zeros((1, n)), 0.0):
+        with pytest.raises(ValueError, match="shape"):
+            env.step(bad)
+    env.step(np.zeros(n, dtype=np.int64))  # integers are real numbers: fine
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_gym_step_before_reset_and_after_the_end_is_an_error(i):
+    from gymnasium.error import ResetNeeded
+
+    env = _envs()[i]
+    a = np.zeros(env.action_space.shape, np.float32)
+    with pytest.raises(ResetNeeded, match="reset"):
+        env.step(a)
+    env.reset(seed=0)
+    trunc = False
+    while not trunc:
+        *_, trunc, _ = env.step(a)
+    with pytest.raises(ResetNeeded, match="episode is over"):
+        env.step(a)
+    env.reset(seed=1)
+    env.step(a)  # a new episode steps again
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_gym_reset_refuses_bool_seeds_and_unknown_options(i):
+    env = _envs()[i]
+    with pytest.raises(TypeError, match="seed"):
+        env.reset(seed=True)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=-1)
+    with pytest.raises(ValueError, match="unknown reset option.*'warp'"):
+        env.reset(seed=0, options={"warp": 1})
+    env.reset(seed=0, options={})
+
+
+@pytest.mark.parametrize("t_end, kind", [(True, TypeError), ("2", TypeError),
+                                         (float("nan"), ValueError), (0.0, ValueError)])
+def test_gym_make_refuses_t_end_that_is_not_seconds(t_end, kind):
+    import gymnasium as gym
+
+    for name in ("suspensionlab/QuarterCar-v0", "suspensionlab/FullCar-v0"):
+        with pytest.raises(kind, match="t_end"):
+            gym.make(name, road="case1" if "Quarter" in name else "bump:0.02x1@10",
+                     t_end=t_end)
+
+
+@pytest.mark.parametrize("seat", [(np.nan, 0.0), (0.2, "0.3"), (True, 0.0), (0.2,)])
+def test_a_seat_position_that_is_not_two_finite_metres_is_refused(seat):
+    import suspensionlab.gym as sg
+
+    with pytest.raises(ValueError, match="seat"):
+        sg.FullCarEnv(road="bump:0.02x1@10", t_end=0.01, seat=seat)
+
+
+@pytest.mark.parametrize("field, value", [("comfort_ref", 0), ("holding_ref", -1.0),
+                                          ("comfort_weight", float("nan")),
+                                          ("travel_penalty", -1.0), ("liftoff_penalty", True)])
+def test_a_reward_that_would_divide_by_zero_or_flip_sign_is_refused(field, value):
+    import suspensionlab.gym as sg
+
+    with pytest.raises((ValueError, TypeError), match=f"Reward.{field}"):
+        sg.Reward(**{field: value})

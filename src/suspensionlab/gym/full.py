@@ -48,7 +48,7 @@ from ..numerics.jit import jit
 from ..scoring import comfort
 from ..sim.results import SolverStats
 from ..sim.sampled import resolve_hardware
-from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y, vehicle_scores
+from ..vehicle.comfort import K_FACTORS, SEAT_X, SEAT_Y, check_seat, vehicle_scores
 from ..vehicle.fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
@@ -61,6 +61,7 @@ from ..vehicle.fullcar import (
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
 from ..vehicle.road4 import full_road, parse_full_spec, split_wheels
 from ..vehicle.simulate import BODY_STATES, build_full_result, corner_names, get_full_system
+from .checks import MAX_T_END, check_action, check_can_step, check_reset, check_t_end
 from .policies import ControllerPolicy, episode
 from .quarter import OBSERVATIONS, Reward
 
@@ -134,15 +135,16 @@ class FullCarEnv(gym.Env):
         self.spec_text = road
         self._road_spec = parse_full_spec(road)
         self._wheels = split_wheels(road)[1]
-        end = self._road_spec.default_t_end() if t_end is None else t_end
-        if isinstance(end, bool) or not isinstance(end, (int, float)) or \
-                not (math.isfinite(end) and 0 < end <= 600):
-            raise ValueError(f"t_end must be a number of seconds in (0, 600] (got {t_end!r})")
+        end = self._road_spec.default_t_end() if t_end is None else check_t_end(t_end)
+        if not (math.isfinite(end) and 0 < end <= MAX_T_END):
+            raise ValueError(f"t_end must be a number of seconds in (0, {MAX_T_END:g}] (got "
+                             f"{end!r}: the road's length; give t_end)")
+        self._done: bool | None = None  # None before the first reset (check_can_step)
         self.ts = 1.0 / float(self.hardware.rate_hz)
         self.n_steps = max(1, int(round(float(end) / self.ts)))
         self.reward_fn = reward or Reward()
         self.gyros = gyros
-        self.seat = (float(seat[0]), float(seat[1]))
+        self.seat = check_seat(seat)
         u = float(self.hardware.u_max_mA)
         self.action_space = gym.spaces.Box(-u, u, (4,), np.float32)
         ranges = np.tile(np.array(ADC_RANGES), 4)
@@ -198,8 +200,9 @@ class FullCarEnv(gym.Env):
             Seeds the environment's generator (sensor noise, and the road's seed unless the road
             spec fixes one), as ``gymnasium.Env.reset``.
         options : dict, optional
-            Unused (gymnasium's signature).
+            None or empty: the environment has no reset options (any option is refused).
         """
+        check_reset(seed, options)
         super().reset(seed=seed)
         sp = self._road_spec
         self.road_seed = (sp.kwargs.get("seed", 0) if sp.seed_given else
@@ -219,6 +222,7 @@ class FullCarEnv(gym.Env):
         self._ze = np.zeros((2, self._sos_e.shape[0], 2))
         self._trace: list[np.ndarray] = []
         obs, info = self._observe()
+        self._done = False
         return obs, info
 
     def step(self, action):
@@ -230,10 +234,9 @@ class FullCarEnv(gym.Env):
         action : array_like of 4 float
             The valve current commands fl, fr, rl, rr, mA (clipped to +-u_max, then the DAC).
         """
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (4,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be four finite valve currents in mA (fl, fr, rl, "
-                             f"rr) (got {action!r})")
+        check_can_step(self)
+        a = check_action(action, self.action_space.shape,
+                         "four valve currents in mA (fl, fr, rl, rr)")
         u_max = float(self.hardware.u_max_mA)
         cmd = np.clip(a, -u_max, u_max)
         if self._dac > 0:
@@ -254,6 +257,7 @@ class FullCarEnv(gym.Env):
             self._atol, self._xlim, self.ts, 1e-14, 10**6, DP5_TABLEAU, self._n_wk)
         self.k += 1
         if status != OK:
+            self._done = True
             obs = np.zeros(self.observation_space.shape, dtype=np.float32)
             return obs, -1e3, True, False, {"diverged": True, "t": t1}
         self.x = X[1].copy()
@@ -266,6 +270,7 @@ class FullCarEnv(gym.Env):
                                                        ** 2))
                    + rw.travel_penalty * beyond + rw.liftoff_penalty * air)
         truncated = self.k >= self.n_steps
+        self._done = truncated
         return obs, float(reward), False, truncated, info
 
     # -- internals --------------------------------------------------------------------------

@@ -24,7 +24,8 @@ the plant integration fails (non-finite state).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, fields
 from typing import Any
 
 import gymnasium as gym
@@ -34,6 +35,7 @@ from ..controllers.base import BASE_OUTPUTS
 from ..hardware import Hardware
 from ..hardware.ecu import quantise, sos_step
 from ..hardware.options import ADC_RANGES
+from ..infra.checks import shown
 from ..model.layout import U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, contact_force, tire_force
@@ -47,6 +49,7 @@ from ..sim.results import SolverStats
 from ..sim.sampled import OPEN_LOOP, open_loop_rhs, resolve_hardware
 from ..sim.simulate import build_result
 from ..sim.systems import PLANT_STATES, plant_scale
+from .checks import MAX_T_END, check_action, check_can_step, check_reset, check_t_end
 
 OBSERVATIONS = ("ST", "as", "au", "PL")
 
@@ -111,6 +114,17 @@ class Reward:
     travel_penalty: float = 10.0  # per step beyond ST_C or ST_E
     liftoff_penalty: float = 10.0  # per step in the air
 
+    def __post_init__(self) -> None:
+        # the references divide: each must be > 0; weights and penalties >= 0, all finite
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+                raise TypeError(f"Reward.{f.name} must be a number (got {shown(v)})")
+            ref = f.name.endswith("_ref")
+            if not math.isfinite(float(v)) or (float(v) <= 0 if ref else float(v) < 0):
+                raise ValueError(f"Reward.{f.name} must be a finite number "
+                                 f"{'> 0 (it divides)' if ref else '>= 0'} (got {v!r})")
+
     def __call__(self, aw: float, tire: float, beyond: bool, air: bool) -> float:
         return -(self.comfort_weight * (aw / self.comfort_ref) ** 2
                  + self.holding_weight * (tire / self.holding_ref) ** 2
@@ -148,9 +162,11 @@ class QuarterCarEnv(gym.Env):
                              "action space is bounded)")
         self.spec_text = road
         self._road_spec = parse_road_spec(road)
-        end = self._road_spec.default_t_end() if t_end is None else float(t_end)
-        if not (math.isfinite(end) and 0 < end <= 600):
-            raise ValueError(f"t_end must be in (0, 600] s (got {t_end!r})")
+        end = self._road_spec.default_t_end() if t_end is None else check_t_end(t_end)
+        if not (math.isfinite(end) and 0 < end <= MAX_T_END):
+            raise ValueError(f"t_end must be in (0, {MAX_T_END:g}] s (got {end!r}: the road's "
+                             "length; give t_end)")
+        self._done: bool | None = None  # None before the first reset (check_can_step)
         self.ts = 1.0 / float(self.hardware.rate_hz)
         self.n_steps = max(1, int(round(end / self.ts)))
         self.reward_fn = reward or Reward()
@@ -186,8 +202,9 @@ class QuarterCarEnv(gym.Env):
             Seeds the environment's generator (sensor noise, and the road's seed unless the road
             spec fixes one), as ``gymnasium.Env.reset``.
         options : dict, optional
-            Unused (gymnasium's signature).
+            None or empty: the environment has no reset options (any option is refused).
         """
+        check_reset(seed, options)
         super().reset(seed=seed)
         sp = self._road_spec
         road_seed = (sp.kwargs.get("seed", 0) if sp.seed_given else
@@ -206,6 +223,7 @@ class QuarterCarEnv(gym.Env):
         obs, info = self._observe()
         if self.record:
             self._trace.append(info["row"])
+        self._done = False
         return obs, {k: v for k, v in info.items() if k != "row"}
 
     def step(self, action):
@@ -217,9 +235,8 @@ class QuarterCarEnv(gym.Env):
         action : array_like of 1 float
             The valve current command, mA (clipped to +-u_max, then the DAC).
         """
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,) or not np.isfinite(a[0]):
-            raise ValueError(f"action must be one finite valve current in mA (got {action!r})")
+        check_can_step(self)
+        a = check_action(action, self.action_space.shape, "one valve current in mA")
         u_max = float(self.hardware.u_max_mA)
         cmd = quantise(min(max(float(a[0]), -u_max), u_max), self._dac, u_max)
         d = self.hardware.delay_samples
@@ -237,6 +254,7 @@ class QuarterCarEnv(gym.Env):
             self._atol, self._xlim, self.ts, 1e-14, 10**6, DP5_TABLEAU, 1)
         self.k += 1
         if status != OK:
+            self._done = True
             obs = np.zeros(4, dtype=np.float32)
             return obs, -1e3, True, False, {"diverged": True, "t": t1}
         self.x = X[1].copy()
@@ -248,6 +266,7 @@ class QuarterCarEnv(gym.Env):
         reward = self.reward_fn(info["aw"], info["tire_load"],
                                 st <= prm.ST_C or st >= prm.ST_E, info["F_contact"] <= 0.0)
         truncated = self.k >= self.n_steps
+        self._done = truncated
         return obs, float(reward), False, truncated, {k: v for k, v in info.items()
                                                       if k != "row"}
 

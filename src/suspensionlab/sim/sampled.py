@@ -470,7 +470,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     road : Road, optional
         Any road of :mod:`suspensionlab.road` (not together with ``case``).
     t_end : float
-        Final time, s; the run ends at the output time nearest to it.
+        Final time, s; the run ends at the last output time at or before it, never after
+        (a t_end shorter than one sample period is refused).
     sample_period : float, optional
         Deprecated: the sample period, s; use ``rate_hz`` (= 1 / sample_period).
     params : Params or dict of overrides, optional
@@ -576,7 +577,11 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
                              f"period ({period:g} s = 1 / rate_hz)")
     # the compiled loop divides by both (NumPy's error model would not catch a zero)
     assert every >= 1 and sub >= 1, (every, sub)
-    n_out = max(1, int(round(t_end / (period * every))))
+    if t_end < period * (1 - 1e-9):  # one sample would simulate a whole period past t_end
+        raise ValueError(f"t_end ({t_end:g} s) is shorter than one sample period ({period:g} s "
+                         f"= 1 / rate_hz, {rate:g} Hz): lengthen t_end or raise rate_hz")
+    # the run ends at the last output sample at or before t_end (never beyond it)
+    n_out = max(1, int(math.floor(t_end / (period * every) * (1 + 1e-9))))
     n = n_out * every
     if n > MAX_SAMPLES:
         raise ValueError(f"t_end x rate_hz = {t_end:g} s x {rate:g} Hz is {n:.3g} samples, "

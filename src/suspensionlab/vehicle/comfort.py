@@ -86,6 +86,26 @@ def _point(name: str, value: object) -> float:
     return v
 
 
+def check_seat(seat: object) -> tuple[float, float]:
+    """A seat point (x, y), m from the CG, checked: two finite numbers within +-10 m (a bool,
+    a string or NaN is refused with the coordinate's name).
+
+    Parameters
+    ----------
+    seat : (float, float)
+        x forward and y left of the centre of gravity, m.
+
+    Returns
+    -------
+    (float, float)
+        The point.
+    """
+    if isinstance(seat, (str, bytes)) or not hasattr(seat, "__len__") or len(seat) != 2:
+        raise ValueError(f"seat must be (x, y), two numbers of metres from the CG (got "
+                         f"{seat!r})")
+    return _point("seat x", seat[0]), _point("seat y", seat[1])
+
+
 def seat_acceleration(res, x: float = SEAT_X, y: float = SEAT_Y) -> np.ndarray:
     """Vertical acceleration (m/s^2) of the body point (x, y) m from the CG (eq. V1):
     heave_acc - x pitch_acc + y roll_acc.
@@ -230,5 +250,5 @@ def empty_vehicle_scores() -> dict[str, float]:
 
 
 __all__ = ["SEAT_X", "SEAT_Y", "K_FACTORS", "CORNER_KEYS", "VEHICLE_KEYS", "FULL_SCORE_KEYS",
-           "seat_acceleration", "vibration_total_value", "vehicle_comfort", "vehicle_scores",
-           "empty_vehicle_scores"]
+           "check_seat", "seat_acceleration", "vibration_total_value", "vehicle_comfort",
+           "vehicle_scores", "empty_vehicle_scores"]
