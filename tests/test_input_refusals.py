@@ -164,6 +164,8 @@ def test_gym_reset_refuses_bool_seeds_and_unknown_options(i):
 def test_gym_make_refuses_t_end_that_is_not_seconds(t_end, kind):
     import gymnasium as gym
 
+    import suspensionlab.gym  # noqa: F401 - registers the environments
+
     for name in ("suspensionlab/QuarterCar-v0", "suspensionlab/FullCar-v0"):
         with pytest.raises(kind, match="t_end"):
             gym.make(name, road="case1" if "Quarter" in name else "bump:0.02x1@10",
@@ -186,3 +188,60 @@ def test_a_reward_that_would_divide_by_zero_or_flip_sign_is_refused(field, value
 
     with pytest.raises((ValueError, TypeError), match=f"Reward.{field}"):
         sg.Reward(**{field: value})
+
+
+# -------------------------------------------------- item 18: one rule for a law that gives NaN
+
+def test_a_law_returning_nan_stops_every_runner_with_the_time_and_the_state():
+    import numba
+
+    from suspensionlab import compare, simulate
+    from suspensionlab.controllers import register, unregister
+    from suspensionlab.sim.results import SimulationError
+    from suspensionlab.sim.sampled import simulate_sampled
+
+    @numba.njit
+    def nan_law(t, y, xc, p, dxc, wk):
+        return np.nan
+
+    register("nan_law", nan_law, measures=("vs",))
+    try:
+        with pytest.raises(SimulationError, match=r"law returned NaN.* at t = 0 s.*state: xs=0"):
+            simulate("nan_law", case=1, t_end=0.2)
+        with pytest.raises(SimulationError, match=r"at t = 0 s.*state: xs=0"):
+            simulate_sampled("nan_law", case=1, t_end=0.2)
+        row = compare(["nan_law"], ["case1"], budgets="ideal", workers=1, t_end=0.2).iloc[0]
+        assert row.status == "diverged" and "at t = 0 s" in row.detail
+    finally:
+        unregister("nan_law")
+
+
+# ------------------------------------------------ item 18: a full disk during tune is named
+
+def test_a_full_disk_during_tune_is_named_and_the_study_resumes(tmp_path, monkeypatch):
+    import sqlite3
+
+    from optuna.exceptions import StorageInternalError
+
+    from suspensionlab.studies.tune import study as tune
+
+    spec = spec_from_dict(_tiny(study__trials=2))
+    out = tmp_path / "study"
+    real = tune._tell
+
+    def full(study, trial, result, keys):
+        try:
+            raise sqlite3.OperationalError("database or disk is full")
+        except sqlite3.OperationalError as exc:
+            raise StorageInternalError("An exception is raised during the commit. This "
+                                       "typically happens due to invalid data in the commit, "
+                                       "e.g. exceeding max length.") from exc
+
+    monkeypatch.setattr(tune, "_tell", full)
+    with pytest.raises(tune.TuneFailed, match=r"the disk holding .* is full .* rerun the same "
+                       "command to resume") as err:
+        tune.run(spec, out, workers=1)
+    assert "\n" not in str(err.value)
+    monkeypatch.setattr(tune, "_tell", real)
+    df = tune.run(spec, out, workers=1)
+    assert len(df) == 2 and (df.state == "COMPLETE").all()

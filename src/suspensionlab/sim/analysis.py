@@ -62,6 +62,12 @@ def jacobian(system: str, params: Params | dict | None = None, x: np.ndarray | N
     return J
 
 
+class NonFiniteLoop(ValueError):
+    """The closed loop's rates at rest are NaN or inf: the law returned NaN or inf there (or
+    computed with a signal it does not declare). Runners turn it into a
+    :class:`~suspensionlab.sim.results.SimulationError` at t = 0 with the state at rest."""
+
+
 def closed_loop_eigenvalues(system: str, params: Params | dict | None = None) -> np.ndarray:
     """Eigenvalues (1/s) of the linearised closed loop, fastest first.
 
@@ -75,7 +81,7 @@ def closed_loop_eigenvalues(system: str, params: Params | dict | None = None) ->
     J = jacobian(system, params)
     if not np.all(np.isfinite(J)):
         bad = sorted({int(i) for i in np.argwhere(~np.isfinite(J))[:, 0]})
-        raise ValueError(
+        raise NonFiniteLoop(
             f"{system}: the loop linearised at rest is not finite (the rates of states "
             f"{bad} are NaN or inf): does the law compute with a signal it does not declare "
             "in measures (those reach it as NaN)?")

@@ -22,7 +22,9 @@ from ..numerics.engine import NONFINITE, TOO_MANY, UNDERFLOW
 from ..presets import resolve_params
 from ..road.profile import Road
 from ..road.profile import case as road_case
-from .analysis import closed_loop_eigenvalues
+from .analysis import NonFiniteLoop, closed_loop_eigenvalues
+from .results import SimulationError
+from .systems import get_system
 
 STATUS = {NONFINITE: "the state diverged (non-finite or beyond 1e6 x its scale)",
            UNDERFLOW: "the step size fell below its minimum", TOO_MANY: "too many steps"}
@@ -242,7 +244,16 @@ def check_work(system: str, prm: Params, t_end: float, n_out: int, n_bps: int, m
                       "raise max_step or max_steps, or shorten t_end")
     if not explicit:
         return
-    lam = float(np.max(np.abs(closed_loop_eigenvalues(system, prm))))
+    try:
+        lam = float(np.max(np.abs(closed_loop_eigenvalues(system, prm))))
+    except NonFiniteLoop:  # one rule for every runner: a run that cannot go on stops with
+        # the time and the state (the sampled loop's "diverged at t = 0 s")
+        sysm = get_system(system)
+        rest = sysm.initial_state(prm)
+        raise SimulationError(f"{system}: the law returned NaN or inf (the loop's rates are "
+                              "not finite)", 0.0, dict(zip(sysm.state_names, map(float, rest))),
+                              hint="does it compute with a signal it does not declare in "
+                              "measures (those reach it as NaN)?") from None
     limit = STABILITY[method]
     if method == "rk4":
         if lam * dt > limit:

@@ -35,10 +35,12 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import errno
 import functools
 import json
 import math
 import os
+import shutil
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -63,7 +65,7 @@ from .pareto import OUTPUTS, PENALTY, param_file_text, pareto, trials_frame, wri
 from .spec import RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
 
 __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict", "evaluate",
-           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY"]
+           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY", "disk_full"]
 
 STUDY_DB = "study.db"
 LOCK = "study.lock"
@@ -449,6 +451,41 @@ def _evaluate_batch(ev: _Evaluator, jobs: list[dict[str, float]], trials: list,
     return out
 
 
+def disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` (or what caused it) is a full disk: OSError ENOSPC, or SQLite's "database
+    or disk is full" (which optuna wraps in a StorageInternalError and SQLAlchemy in an
+    OperationalError, sometimes as "string or blob too big" / "exceeding max length").
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error that stopped the study.
+
+    Returns
+    -------
+    bool
+        True for a full disk.
+    """
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        if isinstance(e, OSError) and e.errno == errno.ENOSPC:
+            return True
+        text = str(e).lower()
+        if "disk is full" in text or "no space left" in text or "sqlite_full" in text:
+            return True
+        e = e.__cause__ or e.__context__ or getattr(e, "orig", None)
+    return False
+
+
+def _free(out: Path) -> str:
+    try:
+        return f"{shutil.disk_usage(out).free / 2**20:.3g} MiB"
+    except OSError:
+        return "no space"
+
+
 def _check_workers(workers: Any) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 512:
         raise ValueError(f"workers must be a whole number from 1 to 512 (got {workers!r})")
@@ -524,6 +561,10 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
                         _tell(study, t, res, spec.objective_keys)
         except Exception as exc:  # noqa: BLE001 - a crashed worker (BrokenProcessPool), a
             # full disk, a bug in a law: one line; the batch stays RUNNING for the rerun
+            if disk_full(exc):
+                raise TuneFailed(f"the disk holding {out} is full ({_free(out)} free) while "
+                                 f"writing {STUDY_DB}: free some space and rerun the same "
+                                 "command to resume (the finished trials are kept)") from exc
             raise TuneFailed(f"the study stopped ({type(exc).__name__}: "
                              f"{' '.join(str(exc).split())[:200]}); the finished trials are "
                              f"kept in {out}/{STUDY_DB}, rerun to resume") from exc
