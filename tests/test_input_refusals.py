@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from suspensionlab import Params
 from suspensionlab.apps.cli import app
 from suspensionlab.controllers import hinf
 from suspensionlab.infra.checks import SpecError
@@ -159,7 +160,7 @@ def test_gym_reset_refuses_bool_seeds_and_unknown_options(i):
     env.reset(seed=0, options={})
 
 
-@pytest.mark.parametrize("t_end, kind", [(True, TypeError), ("2", TypeError),
+@pytest.mark.parametrize("t_end, kind", [(True, ValueError), ("2", ValueError),
                                          (float("nan"), ValueError), (0.0, ValueError)])
 def test_gym_make_refuses_t_end_that_is_not_seconds(t_end, kind):
     import gymnasium as gym
@@ -245,3 +246,100 @@ def test_a_full_disk_during_tune_is_named_and_the_study_resumes(tmp_path, monkey
     monkeypatch.setattr(tune, "_tell", real)
     df = tune.run(spec, out, workers=1)
     assert len(df) == 2 and (df.state == "COMPLETE").all()
+
+
+# ---------------------------------------- item 3: units typed wrong warn, or are refused early
+
+def _csv(tmp_path, rows, name="road.csv"):
+    p = tmp_path / name
+    p.write_text("t,xr\n" + "\n".join(f"{t},{x}" for t, x in rows) + "\n")
+    return p
+
+
+def test_a_road_table_in_milliseconds_warns_that_it_starts_after_t_end(tmp_path):
+    from suspensionlab import simulate
+    from suspensionlab.road.profile import from_csv
+    from suspensionlab.sim.checks import PhysicalRangeWarning
+
+    # a 50-mm bump from 500 to 700 ms, its times written in ms: it "starts" at 500 s
+    ms = from_csv(_csv(tmp_path, [(0, 0), (500, 0), (600, 0.05), (700, 0), (4000, 0)]))
+    assert ms.start_time() == 500.0
+    with pytest.warns(PhysicalRangeWarning, match=r"starts moving at t = 500 s, after t_end "
+                      r"= 3 s.*in ms\?"):
+        simulate("passive", road=ms, t_end=3.0)
+    s = from_csv(_csv(tmp_path, [(0, 0), (0.5, 0), (0.6, 0.05), (0.7, 0), (4, 0)], "s.csv"))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PhysicalRangeWarning)
+        simulate("passive", road=s, t_end=3.0)  # the same road in seconds: no warning
+
+
+def test_a_bump_higher_than_the_whole_travel_warns(tmp_path):
+    from suspensionlab import simulate
+    from suspensionlab.road.events import parse_road_spec
+    from suspensionlab.sim.checks import PhysicalRangeWarning
+
+    road = parse_road_spec("bump:5x2.5@20").build()
+    with pytest.warns(PhysicalRangeWarning, match=r"reaches \|xr\| = 5 m, more than the "
+                      r"suspension's whole travel ST_E - ST_C = 0.14 m"):
+        simulate("passive", road=road, t_end=1.0)
+
+
+def test_a_spring_in_kn_per_m_warns_with_the_ride_frequency():
+    from suspensionlab import simulate
+    from suspensionlab.sim.checks import PhysicalRangeWarning, physical_notes
+
+    assert physical_notes(Params()) == []  # the paper's car: 1.21 Hz ride, 9.4 Hz wheel hop
+    with pytest.warns(PhysicalRangeWarning, match=r"Ks = 16.812 N/m .* ride frequency at "
+                      r"0.0383 Hz"):
+        simulate("passive", case=1, t_end=0.2, params={"Ks": 16.812})
+    assert any("wheel-hop" in n for n in physical_notes(Params(Kt=190.0)))
+
+
+def test_a_league_row_that_did_not_finish_says_why():
+    from suspensionlab.studies.compare.league import league
+
+    df = compare_rows()
+    lg = league(df)
+    row = lg[lg.controller == "nac"].iloc[0]
+    assert row.finished == 0 and row.why.startswith("refused: ") and "max_steps" in row.why
+    assert lg[lg.controller == "passive"].iloc[0].why == ""
+
+
+def compare_rows():
+    from suspensionlab import compare
+
+    # 600 s of the NAC with a small max_step cannot finish: a refused row, with its reason
+    return compare(["passive", "nac"], ["case1"], budgets="ideal", workers=1,
+                   params={"Vt": 135.4e-13})
+
+
+def test_a_run_too_long_to_finish_is_refused_up_front_with_its_size():
+    from suspensionlab import simulate
+
+    with pytest.raises(ValueError, match=r"needs at least 1.47e\+07 steps for t_end = 3000 s, "
+                       r"more than max_steps = 10000000"):
+        simulate("nac", case=2, t_end=3000.0)
+
+
+# ------------------------------------------------------------- item 14: from the fuzz
+
+def test_make_params_takes_a_dict_base_and_refuses_other_bases():
+    from suspensionlab.model.params import make_params
+
+    p = make_params({"ms": 300.0}, base={"Ks": 17000.0})
+    assert (p.ms, p.Ks) == (300.0, 17000.0)
+    with pytest.raises(TypeError, match="base must be a Params or a dict"):
+        make_params({"ms": 300.0}, base=[("Ks", 1.0)])
+
+
+def test_a_road_sample_at_1e300_s_is_refused(tmp_path):
+    import warnings
+
+    from suspensionlab.road.profile import from_csv
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the refusal
+        with pytest.raises(ValueError, match=r"row 3: t = 1e\+300 s is beyond 1e\+07 s"):
+            from_csv(_csv(tmp_path, [(0, 0), (1e300, 0.01)]))

@@ -524,9 +524,13 @@ def compare(controllers: str = typer.Option(
     for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)", "tire load rms / W",
                 "peak |ST| (m)", "peak u (mA)"):
         t.add_column(col, overflow="fold")
+    why = "why" in lg and bool((lg.why != "").any())
+    if why:  # a run that did not finish says why on its row
+        t.add_column("why not", overflow="fold")
     for _, r in lg.iterrows():
         t.add_row(r.road, r.budget, r.controller, f"{r.finished}/{r.runs}",
-                  *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)))
+                  *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)),
+                  *((str(r.why)[:160],) if why else ()))
     console.print(t)
     if out is not None:
 

@@ -60,7 +60,7 @@ def check_action(action: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
                          f"{shown(action)})")
     a = a.astype(np.float64).reshape(-1)
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be {what}, finite (got {action!r})")
+        raise ValueError(f"action must be {what} (got {action!r})")
     return a
 
 
@@ -130,13 +130,12 @@ def check_t_end(t_end: Any) -> float:
 
     Raises
     ------
-    TypeError
-        A bool, a string or anything not a real number.
     ValueError
-        Outside (0, 600] s or not finite.
+        A bool, a string or anything not a real number (never converted), or outside
+        (0, 600] s, or not finite.
     """
     if isinstance(t_end, (bool, np.bool_)) or not isinstance(t_end, numbers.Real):
-        raise TypeError(f"t_end must be a number of seconds in (0, {MAX_T_END:g}] (got "
+        raise ValueError(f"t_end must be a number of seconds in (0, {MAX_T_END:g}] (got "
                         f"{shown(t_end)})")
     end = float(t_end)
     if not (math.isfinite(end) and 0 < end <= MAX_T_END):

@@ -236,7 +236,7 @@ class FullCarEnv(gym.Env):
         """
         check_can_step(self)
         a = check_action(action, self.action_space.shape,
-                         "four valve currents in mA (fl, fr, rl, rr)")
+                         "four finite valve currents in mA (fl, fr, rl, rr)")
         u_max = float(self.hardware.u_max_mA)
         cmd = np.clip(a, -u_max, u_max)
         if self._dac > 0:

@@ -236,7 +236,7 @@ class QuarterCarEnv(gym.Env):
             The valve current command, mA (clipped to +-u_max, then the DAC).
         """
         check_can_step(self)
-        a = check_action(action, self.action_space.shape, "one valve current in mA")
+        a = check_action(action, self.action_space.shape, "one finite valve current in mA")
         u_max = float(self.hardware.u_max_mA)
         cmd = quantise(min(max(float(a[0]), -u_max), u_max), self._dac, u_max)
         d = self.hardware.delay_samples

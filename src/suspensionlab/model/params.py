@@ -563,26 +563,32 @@ def format_validation_error(err: ValidationError) -> str:
 
 
 def make_params(overrides: Mapping[str, Any] | None = None,
-                base: Params | None = None) -> Params:
+                base: Params | Mapping[str, Any] | None = None) -> Params:
     """Build a validated :class:`Params` from overrides; raise :class:`ParameterError`.
 
     Parameters
     ----------
     overrides : mapping of name to value, optional
         Values replacing those of ``base``. Numbers must be int or float (not bool, not str).
-    base : Params, optional
-        The parameters changed (default: the defaults).
+    base : Params or dict, optional
+        The parameters changed (default: the defaults); a dict is overrides of the defaults.
 
     Raises
     ------
     ParameterError
         One line naming the field(s), the allowed range and the value given.
+    TypeError
+        ``base`` is neither a Params nor a dict.
     """
     if overrides is not None and not isinstance(overrides, Mapping):
         raise ParameterError("parameter overrides must be a dict of name: value "
                              f"(got {_kind(overrides)})")
     overrides = overrides or {}
     refuse_unknown(overrides)
+    if isinstance(base, Mapping):  # a dict base: overrides of the defaults, validated first
+        base = make_params(base)
+    elif base is not None and not isinstance(getattr(type(base), "model_fields", None), dict):
+        raise TypeError(f"base must be a Params or a dict of overrides (got {_kind(base)})")
     base = base or Params()
     fields = type(base).model_fields
     own = {k: v for k, v in overrides.items() if k not in fields}

@@ -35,6 +35,8 @@ MAX_CSV_BYTES = 100 * 2**20
 MIN_SPACING = 1e-6
 """Smallest time between two table samples, s (closer samples give an absurd vr)."""
 MAX_XR = 10.0
+#: the latest time a road table may hold, s (a 1e300-s sample would overflow PCHIP)
+MAX_TABLE_T = 1e7
 """Largest |xr| of a table, m: xr is the road height relative to the car's rest position, in
 metres (a larger value is almost always millimetres or an absolute elevation)."""
 
@@ -132,6 +134,36 @@ class Road:
         (vr = 0). An analytic road (windows, sines, flat) is defined for every t: ``inf``.
         """
         return float(self.table_t[-1]) if self.table_t.size else math.inf
+
+    def start_time(self) -> float:
+        """The first time (s) at which the road moves: the earliest window or sine start, or
+        the start of the first table interval whose height changes (inf: never moves).
+
+        A run that ends before it sees a flat road: a table in milliseconds read as seconds,
+        for instance (:func:`suspensionlab.sim.checks.road_checks` warns).
+        """
+        starts = [float(r[0]) for r in self.windows if r[2] != 0.0]
+        starts += [float(r[0]) for r in self.sines if r[2] != 0.0]
+        if self.table_t.size:
+            moving = np.flatnonzero(np.any(self.table_c[:3] != 0.0, axis=0))
+            if moving.size:
+                starts.append(float(self.table_t[moving[0]]))
+        return min(starts) if starts else math.inf
+
+    def peak_height(self) -> float:
+        """The largest |xr| (m) the road's data reach: window and sine amplitudes (summed,
+        a bound where they overlap) and the table's samples.
+
+        Returns
+        -------
+        float
+            The bound, m.
+        """
+        peak = float(np.sum(np.abs(self.windows[:, 2])) + np.sum(np.abs(self.sines[:, 2])))
+        if self.table_t.size:
+            knots = np.append(self.table_c[3], float(self(self.table_t[-1])[0][0]))
+            peak += float(np.max(np.abs(knots)))
+        return peak
 
     def check_t_end(self, t_end: float) -> None:
         """Refuse a simulation that would run past the end of a table road.
@@ -348,6 +380,10 @@ def _table_road(t: np.ndarray, xr: np.ndarray, name: str, where: str,
                              "finite number")
     if t[0] < 0:
         raise ValueError(f"{where}: {sample(0)}: t = {float(t[0])!r} s; t must start at >= 0")
+    bad = np.flatnonzero(t > MAX_TABLE_T)
+    if bad.size:  # PCHIP over such spans overflows; no run is that long
+        raise ValueError(f"{where}: {sample(int(bad[0]))}: t = {float(t[bad[0]])!r} s is beyond "
+                         f"{MAX_TABLE_T:g} s ({MAX_TABLE_T / 86400:.3g} days); t is in seconds")
     dt = np.diff(t)
     bad = np.flatnonzero(dt < MIN_SPACING)
     if bad.size:

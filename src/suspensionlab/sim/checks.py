@@ -57,6 +57,14 @@ STABILITY = {"dopri5": 3.3, "rk4": 2.8}
 UNPHYSICAL_MODE = 1e5
 
 
+#: attempts per stability-limited step of an adaptive explicit method: on a stiff loop the
+#: step-size controller hovers about the stability limit, alternating accepted and rejected
+#: steps (Hairer & Wanner, Solving ODEs II, sec. IV.2). Measured: the NAC on Case 2 for 20 s
+#: takes 4985 steps/s, 2.0 x the 2454/s of the limit alone (8.1e3 rad/s / 3.3); so
+#: ``run --t-end 3000`` (1.5e7 steps) is refused up front, not after 41 s of work.
+STEP_CONTROL_FACTOR = 2.0
+
+
 def resolve_road(case: int | None, road: Road | None) -> Road:
     """The road of ``case`` (1-4) or ``road``; neither: Case 1; both: ValueError.
 
@@ -263,9 +271,10 @@ def check_work(system: str, prm: Params, t_end: float, n_out: int, n_bps: int, m
         return
     cause = (" (a mode this fast usually means an unphysical Vt or design gains: errata E1, "
              "E14)" if lam > UNPHYSICAL_MODE else "")
-    refuse_steps(t_end * lam / limit, f"the loop's fastest mode is {lam:.3g} rad/s{cause}, "
-                  "so an explicit integrator needs", t_end, max_steps,
-                  "raise max_steps or shorten t_end")
+    refuse_steps(STEP_CONTROL_FACTOR * t_end * lam / limit,
+                 f"the loop's fastest mode is {lam:.3g} rad/s{cause}, so an explicit "
+                 "integrator (whose step control hovers about its stability limit) needs",
+                 t_end, max_steps, "raise max_steps, shorten t_end or use method='rosenbrock'")
 
 
 def initial_state(sysm, prm: Params, x0: Any, xlim: np.ndarray) -> np.ndarray:
@@ -323,6 +332,82 @@ def road_end_note(rd: Road, t_end: float) -> float | None:
         warnings.warn(str(exc), RuntimeWarning, stacklevel=3)
         return float(rd.end_time())
     return None
+
+
+class PhysicalRangeWarning(UserWarning):
+    """A value far outside the physical range of a car (a unit typed wrong, most often): the
+    run goes on, as asked, and says so."""
+
+
+#: body ride frequency sqrt(Ks / ms) / 2 pi, Hz, of cars: passenger cars 1-1.5 Hz, sports
+#: cars up to 2.5 Hz (Gillespie, Fundamentals of Vehicle Dynamics, SAE 1992, ch. 5); a value
+#: outside this band is far from any car (the paper's plant: 1.21 Hz)
+RIDE_HZ = (0.5, 5.0)
+#: wheel-hop frequency sqrt((Ks + Kt) / mu) / 2 pi, Hz: 10-15 Hz for cars (Gillespie ch. 5;
+#: the paper's plant: 9.4 Hz); warned outside this band
+WHEEL_HOP_HZ = (3.0, 40.0)
+
+
+def physical_notes(prm: Params) -> list[str]:
+    """What is far outside the physical range of a car in ``prm`` (one sentence each).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters of the run.
+
+    Returns
+    -------
+    list of str
+        The notes (empty for a car-like plant such as the paper's).
+    """
+    out = []
+    ride = math.sqrt(prm.Ks / prm.ms) / (2 * math.pi)
+    if not RIDE_HZ[0] <= ride <= RIDE_HZ[1]:
+        out.append(f"Ks = {prm.Ks:g} N/m and ms = {prm.ms:g} kg put the body's ride frequency "
+                   f"at {ride:.3g} Hz, far from any car's ({RIDE_HZ[0]:g}-{RIDE_HZ[1]:g} Hz; "
+                   "passenger cars 1-1.5 Hz, Gillespie 1992 ch. 5): Ks is in N/m (the "
+                   "paper's 16812), ms in kg")
+    hop = math.sqrt((prm.Ks + prm.Kt) / prm.mu) / (2 * math.pi)
+    if not WHEEL_HOP_HZ[0] <= hop <= WHEEL_HOP_HZ[1]:
+        out.append(f"Kt = {prm.Kt:g} N/m and mu = {prm.mu:g} kg put the wheel-hop frequency at "
+                   f"{hop:.3g} Hz, far from any car's ({WHEEL_HOP_HZ[0]:g}-{WHEEL_HOP_HZ[1]:g} "
+                   "Hz; 10-15 Hz, Gillespie 1992 ch. 5): Kt is in N/m (the paper's 190000)")
+    return out
+
+
+def road_checks(rd: Road, prm: Params, t_end: float) -> None:
+    """Warn (:class:`PhysicalRangeWarning`) when the run cannot be what was meant: a table road
+    starts moving only after t_end (a table in ms read as s: all-zero metrics), its height is
+    larger than the suspension's whole travel ST_E - ST_C (a 5-m bump: a unit typed wrong), or
+    the plant is far from any car (:func:`physical_notes`).
+
+    Parameters
+    ----------
+    rd : Road
+        The road of the run.
+    prm : Params
+        Its parameters (the travel limits ST_C, ST_E).
+    t_end : float
+        Final time of the run, s.
+    """
+    import warnings
+
+    notes = physical_notes(prm)
+    start = rd.start_time()
+    # a table's times are the user's numbers (a spec's or a Case's are in s by construction)
+    if rd.table_t.size and math.isfinite(start) and start >= t_end:
+        notes.append(f"road {rd.name!r} starts moving at t = {start:g} s, after t_end = "
+                     f"{t_end:g} s: the run sees a flat road (times are in seconds; a table in "
+                     "ms?)")
+    travel = prm.ST_E - prm.ST_C
+    peak = rd.peak_height()
+    if peak > travel:
+        notes.append(f"road {rd.name!r} reaches |xr| = {peak:g} m, more than the suspension's "
+                     f"whole travel ST_E - ST_C = {travel:g} m (speed humps are 0.025-0.1 m, "
+                     "UK Highways (Road Humps) Regulations 1999): heights are in metres")
+    for n in notes:
+        warnings.warn(n, PhysicalRangeWarning, stacklevel=3)
 
 
 def check_gains_of(system: str, prm: Params) -> None:

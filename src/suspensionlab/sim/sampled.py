@@ -60,7 +60,7 @@ from ..numerics.jit import jit, specialise
 from ..presets import resolve_params
 from ..road.profile import Road, road_eval
 from ..scoring.metrics import LIMIT_CYCLE_THRESHOLD_MA, detect_limit_cycle, road_input_end
-from .checks import check_numbers, check_output_size, resolve_road, run_params
+from .checks import check_numbers, check_output_size, resolve_road, road_checks, run_params
 from .results import Result, SimulationError, SolverStats
 from .simulate import build_result, simulate_quarter
 from .systems import get_system
@@ -596,6 +596,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         res.diagnostics.update(hardware=None, rate_hz=None, u_peak_sampled_mA=0.0,
                                u_cmd_peak_mA=0.0)
         return res
+    road_checks(rd, plant_prm, t_end)  # warns where a unit was likely typed wrong
     law = sysm.controller.law
     out_sys = replace(sysm, output_names=sysm.output_names + HW_OUTPUTS)
     check_output_size(n * period, every * period / sub,

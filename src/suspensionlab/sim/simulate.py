@@ -31,6 +31,7 @@ from .checks import (
     initial_state,
     output_grid,
     resolve_road,
+    road_checks,
     road_end_note,
     run_params,
 )
@@ -159,6 +160,7 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     prm = run_params(sysm, params)  # with the values an ablation fixes (nac_noadapt: Gamma_i = 0)
     rd = resolve_road(case, road)
     road_note = road_end_note(rd, t_end)
+    road_checks(rd, prm, t_end)  # warns where a unit was likely typed wrong
     n_signals = sysm.n_states + len(sysm.output_names)
     check_output_size(t_end, dt_out, n_signals)
     atol, xlim = sysm.tolerances(prm, rtol, atol_scale)

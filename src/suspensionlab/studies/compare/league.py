@@ -356,6 +356,9 @@ def league(df):
     out = mean.join(std.add_suffix("_sd"))
     out["runs"] = g.size()
     out["finished"] = g["status"].apply(lambda s: int((s == "ok").sum()))
+    # why a run did not finish (refused, diverged): its first reason, on the row itself
+    out["why"] = g[["status", "detail"]].apply(
+        lambda r: next((f"{s}: {d}" for s, d in zip(r.status, r.detail) if s != "ok"), ""))
     return out.reset_index()
 
 
