@@ -145,3 +145,27 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_input_check_names():
+    """issue 20, items 2-4, 17, 18, 20: the checks' public names."""
+    from suspensionlab.controllers.lqr import METHOD
+    from suspensionlab.controllers.registry import check_law, require_available, undeclared_reads
+    from suspensionlab.gym.checks import check_action, check_reset, check_t_end
+    from suspensionlab.road import parse_road_spec
+    from suspensionlab.sim.checks import PhysicalRangeWarning, physical_notes, road_checks
+    from suspensionlab.studies.tune.study import disk_full
+    from suspensionlab.vehicle.comfort import check_seat
+
+    assert METHOD == "scipy" and issubclass(PhysicalRangeWarning, UserWarning)
+    require_available(["passive", "lqr"])
+    lqr = controllers.get("lqr")
+    assert undeclared_reads(lqr.law.law, lqr.measures) == []
+    assert callable(check_law) and physical_notes(Params()) == []
+    rd = parse_road_spec("case1").build()
+    road_checks(rd, Params(), 3.0)
+    assert rd.start_time() == pytest.approx(0.5) and rd.peak_height() > 0
+    assert check_action(np.zeros(1), (1,), "u").shape == (1,)
+    check_reset(None, None)
+    assert check_t_end(2) == 2.0 and check_seat((0.2, 0.3)) == (0.2, 0.3)
+    assert not disk_full(ValueError("x"))
