@@ -16,11 +16,12 @@ from .infra.version import __version__
 from .model.params import ParameterError, Params, load_params, make_params
 from .road.profile import Road
 from .sim.batch import simulate_batch
-from .sim.results import Result, SimulationError
+from .sim.results import Result, SimulationError, SimulationInterrupted
 from .studies.compare.run import compare
 
 __all__ = ["simulate", "simulate_batch", "compare", "Params", "make_params", "load_params",
-           "ParameterError", "Result", "SimulationError", "Road", "__version__"]
+           "ParameterError", "Result", "SimulationError", "SimulationInterrupted", "Road",
+           "__version__"]
 
 _moved.install()
 _load_plugins()  # installed controller plugins, with their gains, are known from here on

@@ -37,7 +37,7 @@ from ..model.params import ParameterError, Params
 from ..road.profile import case as road_case
 from ..road.profile import from_csv
 from ..scoring.metrics import METRIC_UNITS
-from ..sim.results import SimulationError
+from ..sim.results import SimulationError, SimulationInterrupted
 from ..sim.sampled import simulate_sampled
 from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league
@@ -311,6 +311,9 @@ def run(case: int | None = typer.Option(None, "--case",
                            method=method, dt=dt)
     except SimulationError as exc:
         _fail_simulation(exc)
+    except SimulationInterrupted as exc:  # Ctrl-C inside the compiled loop: where it was
+        _print_error("interrupted", str(exc))
+        raise typer.Exit(130) from None
     except (ValueError, TypeError) as exc:
         _fail(str(exc))
     m = res.metrics

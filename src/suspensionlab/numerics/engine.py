@@ -6,7 +6,7 @@ limits its step to ``max_step`` (a bump that starts from rest is otherwise stepp
 rest the error estimate is zero) and writes the state on the user's uniform output grid
 through the Dormand-Prince continuous extension (4th order). The status codes are:
 0 finished, 1 non-finite or diverged state (beyond ``xlim``), 2 step size underflow,
-3 too many steps.
+3 too many steps, 4 interrupted (the optional ``stop`` flag, :mod:`.interrupt`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,10 @@ import numpy as np
 
 from .jit import jit, pure, specialise
 
-OK, NONFINITE, UNDERFLOW, TOO_MANY = 0, 1, 2, 3
+OK, NONFINITE, UNDERFLOW, TOO_MANY, INTERRUPTED = 0, 1, 2, 3, 4
+#: Accepted steps between two looks at the ``stop`` flag (a power of two minus one: a mask);
+#: ~10 ms of a closed-loop DP5(4) run, and nothing measurable in its cost.
+POLL_MASK = 4095
 
 # The templates below call these globals; `Compiled` binds them to one system's compiled
 # right-hand side and output function (`_jit.specialise`), one cached copy per system.
@@ -117,8 +120,11 @@ def dp5_dense(out, i_out, t_out, t, hs, x, k1, k3, k4, k5, k6, k7, P):
 DP5_STAGES = None  # dp5_stages bound to the system's RHS (`bind_dopri5`)
 
 
-def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work):
-    """Adaptive DP5(4) from t_out[0] to t_out[-1]; returns (X_out, status, t, x, stats)."""
+def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work,
+            stop=None):
+    """Adaptive DP5(4) from t_out[0] to t_out[-1]; returns (X_out, status, t, x, stats).
+    ``stop`` (int64[1], optional): when another thread sets it non-zero the run returns
+    INTERRUPTED at the next poll, with the time reached, and sets it to 2 (seen)."""
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
@@ -189,6 +195,9 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                 h = h * fac
             if steps >= max_steps:
                 return out[:i_out], TOO_MANY, t, x, stats
+            if stop is not None and (steps & POLL_MASK) == 0 and stop[0] != 0:
+                stop[0] = 2
+                return out[:i_out], INTERRUPTED, t, x, stats
         else:
             stats[1] += 1
             h = hs * max(0.2, 0.9 * err ** -0.2)
@@ -200,8 +209,9 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     return out, OK, t, x, stats
 
 
-def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work):
-    """Classical RK4 with step dt, shortened to land on output times and breakpoints."""
+def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work, stop=None):
+    """Classical RK4 with step dt, shortened to land on output times and breakpoints
+    (``stop`` as in :func:`_dopri5`)."""
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
@@ -252,6 +262,9 @@ def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work):
                 return out[:i_out], NONFINITE, t, x, stats
             if stats[0] >= max_steps:
                 return out[:i_out], TOO_MANY, t, x, stats
+            if stop is not None and (stats[0] & POLL_MASK) == 0 and stop[0] != 0:
+                stop[0] = 2
+                return out[:i_out], INTERRUPTED, t, x, stats
         out[i_out] = x
     return out, OK, t, x, stats
 

@@ -341,7 +341,8 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     index checks only the template's own bytecode, not what the bound names compile to. The
     name therefore ends with :func:`code_digest` of the bindings: a changed law (a user's,
     from a file outside the package) or a changed gain layout is never served from a stale
-    compile.
+    compile. The copy releases the GIL (``nogil``), so that
+    :func:`suspensionlab.numerics.interrupt.call` can run it in a helper thread.
 
     Parameters
     ----------
@@ -372,7 +373,9 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
     f.__qualname__ = name
     f.__module__ = template.__module__
-    opts: dict[str, Any] = {"cache": cache}
+    # nogil: a kernel can run in a helper thread while the main thread waits for Ctrl-C
+    # (numerics.interrupt); the compiled code itself is the same
+    opts: dict[str, Any] = {"cache": cache, "nogil": True}
     if parallel:
         opts["parallel"] = True
     if inline:  # a step of an integrator: inlined into it at Numba IR level, like its body

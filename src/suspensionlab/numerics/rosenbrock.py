@@ -36,7 +36,16 @@ import math
 import numpy as np
 
 from . import engine as _eng
-from .engine import NONFINITE, OK, TOO_MANY, UNDERFLOW, dp5_dense, dp5_error
+from .engine import (
+    INTERRUPTED,
+    NONFINITE,
+    OK,
+    POLL_MASK,
+    TOO_MANY,
+    UNDERFLOW,
+    dp5_dense,
+    dp5_error,
+)
 from .jit import jit, specialise
 
 RHS = None  # bound per system by `specialise`
@@ -240,9 +249,10 @@ ROS_STAGES = None
 
 
 def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, jidx,
-              jac_every, n_work):
+              jac_every, n_work, stop=None):
     """Adaptive ROS34PW2 from t_out[0] to t_out[-1]; returns (X_out, status, t, x, stats),
-    stats = (accepted, rejected, rhs evaluations, Jacobians, LU factorisations)."""
+    stats = (accepted, rejected, rhs evaluations, Jacobians, LU factorisations); ``stop`` as
+    in the engine's DP5(4)."""
     n = x0.shape[0]
     m = jidx.shape[0]
     n_out = t_out.shape[0]
@@ -344,6 +354,9 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
                 h = hs * fac
             if steps >= max_steps:
                 return out[:i_out], TOO_MANY, t, x, stats
+            if stop is not None and (steps & POLL_MASK) == 0 and stop[0] != 0:
+                stop[0] = 2
+                return out[:i_out], INTERRUPTED, t, x, stats
         else:
             stats[1] += 1
             h = hs * max(0.2, 0.9 * err ** (-1.0 / 3.0))
@@ -364,12 +377,13 @@ a breakpoint refreshes it first)."""
 ROS = None  # bound per system by `specialise`
 
 
-def _kernel(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, Pm, n_work):
+def _kernel(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, Pm, n_work,
+            stop=None):
     """ROS34PW2 with the DP5(4) kernel's signature (``Pm`` unused), W over every state: the
     one entry point of single runs and of the batch, so the two are bit-identical."""
     jidx = np.arange(x0.shape[0])
     return ROS(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, jidx,
-               JAC_EVERY, n_work)
+               JAC_EVERY, n_work, stop)
 
 
 _ROS: dict[object, object] = {}
@@ -423,7 +437,8 @@ ROS_TOL = 1.0
 measured: more accurate on Case 1, but no faster than DP5(4) alone)."""
 
 
-def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work):
+def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, P, n_work,
+            stop=None):
     """DP5(4) that hands over to ROS34PW2 where it is held at its stability limit, and back
     where the implicit method's steps fall inside DP5's stability region. Returns (X_out,
     status, t, x, stats), stats = (accepted, rejected, rhs evaluations, Jacobians, LU,
@@ -594,6 +609,9 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
                         iasti = 0
             if steps >= max_steps:
                 return out[:i_out], TOO_MANY, t, x, stats
+            if stop is not None and (steps & POLL_MASK) == 0 and stop[0] != 0:
+                stop[0] = 2
+                return out[:i_out], INTERRUPTED, t, x, stats
         else:
             stats[1] += 1
             if stiff:

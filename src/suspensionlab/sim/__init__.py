@@ -13,11 +13,11 @@ Imports: presets, hardware, controllers, model, road, scoring, numerics, infra.
 """
 
 from .batch import simulate_batch
-from .results import Result, SimulationError, SolverStats
+from .results import Result, SimulationError, SimulationInterrupted, SolverStats
 from .sampled import DiscreteNAC, simulate_sampled
 from .simulate import simulate_quarter
 from .systems import SYSTEMS, System, get_system, system_names
 
 __all__ = ["simulate_quarter", "simulate_batch", "simulate_sampled", "DiscreteNAC", "Result",
-           "SimulationError", "SolverStats", "SYSTEMS", "System", "get_system",
-           "system_names"]
+           "SimulationError", "SimulationInterrupted", "SolverStats", "SYSTEMS", "System",
+           "get_system", "system_names"]

@@ -19,8 +19,8 @@ import numpy as np
 from ..infra.checks import check_choice, check_int, shown
 from ..model.gains import running
 from ..model.params import ParameterError, Params, make_params
-from ..numerics import rosenbrock
-from ..numerics.engine import DP5_TABLEAU, OK
+from ..numerics import interrupt, rosenbrock
+from ..numerics.engine import DP5_TABLEAU, INTERRUPTED, OK
 from ..numerics.jit import specialise
 from ..presets import resolve_params
 from ..road.profile import Road
@@ -74,8 +74,9 @@ def _block_size(sysm: System, n_out: int, block: int, n_threads: int) -> int:
 
 
 def _batch_template(X0, P, road, t_out, bps, rtol, ATOL, XLIM, h_max, h_min, max_steps, Pm,
-                    n_work, n_outputs, sig_src, sig_idx):
-    """Integrate every variant (row of X0 and P) in parallel; keep the metric signals."""
+                    n_work, n_outputs, sig_src, sig_idx, stop=None):
+    """Integrate every variant (row of X0 and P) in parallel; keep the metric signals
+    (``stop``: :mod:`suspensionlab.numerics.interrupt`)."""
     nv = X0.shape[0]
     n_out = t_out.shape[0]
     S = np.full((nv, n_out, sig_src.shape[0]), np.nan)
@@ -84,7 +85,7 @@ def _batch_template(X0, P, road, t_out, bps, rtol, ATOL, XLIM, h_max, h_min, max
     steps = np.zeros(nv, dtype=np.int64)
     for v in numba.prange(nv):
         X, st, tf, _xf, stats = DOPRI(X0[v], P[v], road, t_out, bps, rtol, ATOL[v], XLIM[v],
-                                      h_max, h_min, max_steps, Pm, n_work)
+                                      h_max, h_min, max_steps, Pm, n_work, stop)
         status[v] = st
         t_fail[v] = tf
         steps[v] = stats[0]
@@ -285,9 +286,13 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
             tol = [sysm.tolerances(pr, rtol) for pr in chunk]
             ATOL = np.stack([a for a, _ in tol])
             XLIM = np.stack([x for _, x in tol])
-            S, status, t_fail, steps = fn(X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step,
-                                          1e-12, max_steps, DP5_TABLEAU, sysm.n_work,
-                                          len(sysm.output_names), src, idx)
+            S, status, t_fail, steps = interrupt.call(
+                fn, X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step, 1e-12, max_steps,
+                DP5_TABLEAU, sysm.n_work, len(sysm.output_names), src, idx)
+            if np.any(status == INTERRUPTED):
+                raise KeyboardInterrupt(f"simulate_batch: {sysm.name}: interrupted at variant "
+                                        f"{b0 + int(np.argmax(status == INTERRUPTED))} of "
+                                        f"{len(prms)}")
             for j, pr in enumerate(chunk):
                 row: dict[str, Any] = {k: pr.value(k) for k in keys}
                 row["status"] = "ok" if status[j] == OK else STATUS.get(int(status[j]),

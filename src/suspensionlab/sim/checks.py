@@ -18,14 +18,15 @@ import numpy as np
 from ..infra.checks import check_choice, check_int, check_real, shown
 from ..model.gains import owner_of, running
 from ..model.params import ParameterError, Params
-from ..numerics.engine import NONFINITE, TOO_MANY, UNDERFLOW
+from ..numerics.engine import INTERRUPTED, NONFINITE, TOO_MANY, UNDERFLOW
 from ..presets import resolve_params
 from ..road.profile import Road
 from ..road.profile import case as road_case
 from .analysis import closed_loop_eigenvalues
 
 STATUS = {NONFINITE: "the state diverged (non-finite or beyond 1e6 x its scale)",
-           UNDERFLOW: "the step size fell below its minimum", TOO_MANY: "too many steps"}
+           UNDERFLOW: "the step size fell below its minimum", TOO_MANY: "too many steps",
+           INTERRUPTED: "interrupted"}
 
 
 METHODS = ("dopri5", "rk4", "rosenbrock", "auto")

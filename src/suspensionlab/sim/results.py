@@ -45,6 +45,31 @@ class SimulationError(RuntimeError):
         self.hint = hint
 
 
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped a run inside its compiled loop; carries the time reached and
+    the state there. A KeyboardInterrupt, so a script stops as on any Ctrl-C.
+
+    Parameters
+    ----------
+    message : str
+        Which run, e.g. "nac on case2".
+    t : float
+        The time the run reached, s.
+    t_end : float
+        The time it was to reach, s.
+    state : dict
+        Every state by name at ``t``.
+    """
+
+    status = "interrupted"
+
+    def __init__(self, message: str, t: float, t_end: float, state: dict[str, float]):
+        super().__init__(f"{message}: interrupted at t = {t:.6g} s of {t_end:.6g} s")
+        self.t = t
+        self.t_end = t_end
+        self.state = state
+
+
 @dataclass(frozen=True)
 class SolverStats:
     """What the integrator did.

@@ -55,13 +55,14 @@ from ..model.gains import running
 from ..model.layout import U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, plant_rhs, tire_force, tire_outputs
-from ..numerics.engine import DP5_TABLEAU, OK, Compiled
+from ..numerics import interrupt
+from ..numerics.engine import DP5_TABLEAU, INTERRUPTED, OK, Compiled
 from ..numerics.jit import jit, specialise
 from ..presets import resolve_params
 from ..road.profile import Road, road_eval
 from ..scoring.metrics import LIMIT_CYCLE_THRESHOLD_MA, detect_limit_cycle, road_input_end
 from .checks import check_numbers, check_output_size, resolve_road, run_params
-from .results import Result, SimulationError, SolverStats
+from .results import Result, SimulationError, SimulationInterrupted, SolverStats
 from .simulate import build_result, simulate_quarter
 from .systems import get_system
 
@@ -169,7 +170,7 @@ PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
 def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
-                      xlim, xclim, P, hw, kf, seed, n_sig, n_work):
+                      xlim, xclim, P, hw, kf, seed, n_sig, n_work, stop=None):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
@@ -177,7 +178,9 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     ``every`` samples and at the end, or, with ``sub`` > 1 (then every = 1), ``sub`` times
     per sample (between samples the controller's view is held); returns (states, outputs,
     applied u per sample,
-    commanded u per sample, status, samples done, t, plant state, plant steps)."""
+    commanded u per sample, status, samples done, t, plant state, plant steps). ``stop``
+    (optional, :mod:`suspensionlab.numerics.interrupt`): set non-zero by another thread, the
+    loop returns status INTERRUPTED at the next of every 1024 samples."""
     n_xc = xc.shape[0]
     n_rec = (n // every) * sub + 1
     rec = np.empty((n_rec, N_PLANT + n_xc))
@@ -248,6 +251,10 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         u_all[k] = u_app
         if not ok:
             return rec[:k_out], out[:k_out], u_all[:k + 1], ucmd_all[:k + 1], 1, k, t0, x, steps
+        if stop is not None and (k & 1023) == 0 and stop[0] != 0:
+            stop[0] = 2
+            return (rec[:k_out], out[:k_out], u_all[:k + 1], ucmd_all[:k + 1], INTERRUPTED, k,
+                    t0, x, steps)
         if hw[H_KALMAN] > 0.5:
             kalman_predict(z, f_act, kf)
             av_hat = valve_model(av_hat, u_app, kf)
@@ -609,11 +616,15 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     atol, xlim = sysm.tolerances(plant_prm, rtol)
     ra = rd.arrays
     bps = rd.breakpoints(n * period)
-    rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = _hw_loop(law)(
-        np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period, rtol,
-        np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
+    rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = interrupt.call(
+        _hw_loop(law), np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period,
+        rtol, np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
+    if status == INTERRUPTED:
+        raise SimulationInterrupted(f"{sysm.name} sampled at {rate:g} Hz on {rd.name}",
+                                    float(tf), n * period,
+                                    dict(zip(sysm.state_names[:N_PLANT], map(float, xf))))
     if status != OK:
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
                               float(tf), dict(zip(sysm.state_names[:N_PLANT],

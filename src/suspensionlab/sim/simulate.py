@@ -16,8 +16,8 @@ import numpy as np
 
 from ..infra.checks import check_choice, shown
 from ..model.params import Params
-from ..numerics import rosenbrock
-from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY
+from ..numerics import interrupt, rosenbrock
+from ..numerics.engine import DP5_TABLEAU, INTERRUPTED, NONFINITE, OK, TOO_MANY
 from ..road.profile import Road
 from .checks import (
     BACKENDS,
@@ -34,7 +34,7 @@ from .checks import (
     road_end_note,
     run_params,
 )
-from .results import BASE_COLUMNS, Result, SimulationError, SolverStats
+from .results import BASE_COLUMNS, Result, SimulationError, SimulationInterrupted, SolverStats
 from .systems import get_system
 
 #: the step of method="rk4" for the passive suspension when dt is not given, s
@@ -174,20 +174,25 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     if backend == "numba" and method in ("rosenbrock", "auto"):
 
         kern = rosenbrock.kernel(comp) if method == "rosenbrock" else rosenbrock.hybrid(comp)
-        X, status, tf, xf, st = kern(x_init, p, ra, t_out, bps, rtol, atol, xlim, max_step,
-                                     1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(kern, x_init, p, ra, t_out, bps, rtol, atol,
+                                               xlim, max_step, 1e-12, max_steps, DP5_TABLEAU,
+                                               sysm.n_work)
         detail = ""
     elif backend == "numba" and method == "dopri5":
-        X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                            max_step, 1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.dopri5, x_init, p, ra, t_out, bps, rtol,
+                                               atol, xlim, max_step, 1e-12, max_steps,
+                                               DP5_TABLEAU, sysm.n_work)
         detail = ""
     elif backend == "numba":
-        X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
-                                         sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.rk4, x_init, p, ra, t_out, bps, xlim, dt,
+                                               max_steps, sysm.n_work)
         detail = ""
     else:
         X, status, tf, xf, st, detail = comp.scipy(x_init, p, ra, t_out, bps, rtol, atol,
                                                    xlim, max_step, scipy_method, max_steps)
+    if status == INTERRUPTED:
+        raise SimulationInterrupted(f"{sysm.name} on {rd.name}", float(tf), float(t_out[-1]),
+                                    dict(zip(sysm.state_names, map(float, xf))))
     if status != OK:
         state = dict(zip(sysm.state_names, map(float, xf)))
         hint = None

@@ -23,7 +23,15 @@ from ..infra.checks import check_choice
 from ..model.gains import running
 from ..model.layout import pack
 from ..model.params import Params
-from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY, Compiled
+from ..numerics import interrupt
+from ..numerics.engine import (
+    DP5_TABLEAU,
+    INTERRUPTED,
+    NONFINITE,
+    OK,
+    TOO_MANY,
+    Compiled,
+)
 from ..road.profile import Road
 from ..sim.checks import (
     BACKENDS,
@@ -38,7 +46,7 @@ from ..sim.checks import (
     resolve_road,
 )
 from ..sim.checks import initial_state as quarter_x0
-from ..sim.results import SimulationError, SolverStats
+from ..sim.results import SimulationError, SimulationInterrupted, SolverStats
 from ..sim.systems import effective_params, get_system, plant_scale
 from .fullcar import (
     BODY_OUTPUTS,
@@ -395,14 +403,18 @@ def simulate_full(system: str = "passive", case: int | None = None,
     comp = sysm.compiled
     detail = ""
     if backend == "numba" and method == "dopri5":
-        X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                            max_step, 1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.dopri5, x_init, p, ra, t_out, bps, rtol,
+                                               atol, xlim, max_step, 1e-12, max_steps,
+                                               DP5_TABLEAU, sysm.n_work)
     elif backend == "numba":
-        X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
-                                         sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.rk4, x_init, p, ra, t_out, bps, xlim, dt,
+                                               max_steps, sysm.n_work)
     else:
         X, status, tf, xf, st, detail = comp.scipy(x_init, p, ra, t_out, bps, rtol, atol,
                                                    xlim, max_step, scipy_method, max_steps)
+    if status == INTERRUPTED:
+        raise SimulationInterrupted(f"full car {system}", float(tf), float(t_out[-1]),
+                                    dict(zip(sysm.state_names, map(float, xf))))
     if status != OK:
         state = dict(zip(sysm.state_names, map(float, xf)))
         if method == "rk4" and status == NONFINITE:
