@@ -10,6 +10,7 @@ import json
 import math
 import re
 import sys
+import time
 from pathlib import Path
 
 import typer
@@ -386,8 +387,22 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
                   TimeElapsedColumn(), console=err_console, transient=True) as bar:
         task = bar.add_task("starting", total=None)
 
+        plain = not err_console.is_terminal  # no bar without a terminal: lines instead
+        t_start = time.perf_counter()
+        done = [0]
+
         def step(msg: str) -> None:
             bar.update(task, advance=1, description=msg)
+            done[0] += 1
+            if plain:
+                total = bar.tasks[0].total
+                of = f"/{total:.0f}" if total else ""
+                _say(f"reproduce: [{done[0]}{of}] {msg} "
+                     f"({time.perf_counter() - t_start:.0f} s)", err=True)
+
+        if plain:
+            _say("reproduce: started; a first run compiles the simulation kernels (about a "
+                 "minute, once per version: later runs reuse the cache)", err=True)
 
         try:
             doc = write_report(out, quick=quick, params=prm, progress=step,

@@ -408,7 +408,7 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
     plan = Plan.quick() if quick else Plan.full()
     docs = {name: packaged_doc(name) for name, _, _ in EMBEDDED_DOCS}  # before the work
     if total:
-        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 18)
+        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 19)
     t0 = time.perf_counter()
     # the output rule (suspensionlab.infra.outdir), checked before the work: refuse a folder that
     # holds anything reproduce did not write, or that cannot be written

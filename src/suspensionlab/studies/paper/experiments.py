@@ -12,8 +12,10 @@ import numpy as np
 from ...api import simulate
 from ...infra.parallel import process_pool
 from ...model.params import Params
+from ...road.profile import case as road_case
 from ...road.profile import sinusoid
 from ...sim.results import Result
+from ...sim.sampled import simulate_sampled
 
 SYSTEMS = ("nac", "annc", "passive")
 CASES = (1, 2, 3, 4)
@@ -93,8 +95,52 @@ def _case_run(args: tuple[str, int, float, Params]) -> Result:
     return simulate(system, case=case, dt_out=dt_out, params=prm)
 
 
+WARM_GROUPS = ("closed_loop", "passive", "hardware")
+"""The groups of compiled kernels :func:`warm_up` compiles: the NAC family's continuous loop,
+the passive suspension, and the 1 kHz ECU loops of the NAC and the LQR (with the open-loop
+plant they integrate)."""
+
+#: What each of two workers compiles first, about half of the compile each (measured, CPU s:
+#: closed loop 20, passive 4, hardware 16); "hardware" goes after "passive", by which time the
+#: NAC law and signals it shares with the closed loop are in the on-disk cache.
+DEFAULT_WARM = (("closed_loop",), ("passive", "hardware"))
+
+
+def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
+    """Compile (or load from the on-disk cache) the kernels of ``groups``, by one short run
+    of each with the argument types of the real runs.
+
+    Run in the workers of a pool before the work, one group list each, a cold start compiles
+    every kernel once and in parallel, where otherwise each worker compiles the NAC loop
+    itself at the same time (the duplicated compile of a cold ``reproduce``).
+
+    Parameters
+    ----------
+    groups : tuple of str
+        Names of :data:`WARM_GROUPS`.
+
+    Returns
+    -------
+    tuple of str
+        ``groups``.
+    """
+    for g in groups:
+        if g == "closed_loop":
+            simulate("nac", case=1, t_end=0.01)
+        elif g == "passive":
+            simulate("passive", case=1, t_end=0.01)
+        elif g == "hardware":
+            for system in ("lqr", "nac"):
+                simulate_sampled(system, road=road_case(1), t_end=0.01, hardware="ecu-1kHz")
+        else:
+            raise ValueError(f"warm_up: unknown group {g!r}; choose from "
+                             f"{', '.join(WARM_GROUPS)}")
+    return groups
+
+
 def run_all(plan: Plan, params: Params | None = None,
-            progress: Callable[[str], None] | None = None):
+            progress: Callable[[str], None] | None = None,
+            warm: tuple[tuple[str, ...], ...] | None = DEFAULT_WARM):
     """Run every case and sweep point; returns (runs, sweep rows). Deterministic: the
     results do not depend on the order in which the workers finish.
 
@@ -106,6 +152,9 @@ def run_all(plan: Plan, params: Params | None = None,
         The parameters (default: the calibrated defaults).
     progress : callable, optional
         Called with a short message as each run finishes.
+    warm : tuple of tuple of str, optional
+        What the workers compile before the runs (:func:`warm_up`), one group list per job;
+        None: nothing (each worker compiles what its runs need).
     """
     prm = params or Params()
     case_jobs = [(s, c, plan.dt_out, prm) for c in CASES for s in SYSTEMS]
@@ -113,6 +162,11 @@ def run_all(plan: Plan, params: Params | None = None,
     runs: dict[tuple[str, int], Result] = {}
     sweep: list[dict] = []
     with process_pool(plan.workers) as ex:
+        if warm:  # a barrier: no run starts before every kernel is in the cache
+            for fut in [ex.submit(warm_up, w) for w in warm]:
+                fut.result()
+            if progress:
+                progress("kernels compiled (or loaded from the cache)")
         futs = {ex.submit(_case_run, j): ("case", j) for j in case_jobs}
         futs.update({ex.submit(_sweep_point, j): ("sweep", j) for j in sweep_jobs})
         for fut in as_completed(futs):
