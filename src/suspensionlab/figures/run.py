@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from ..infra.outdir import atomic_write
+from ..sim.plotting import SYSTEM_LABELS, draw_run, legend_right
 from ..sim.results import Result
 
 STYLE = {"passive": dict(color="0.45", ls="--", lw=1.2, label="passive"),
@@ -27,44 +28,29 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-_NAME = {"nac": "NAC (filtered)", "annc": "ANNC (unfiltered)", "passive": "passive"}
+_NAME = SYSTEM_LABELS
+_legend_right = legend_right
 
 
-def _legend_right(ax, **kw) -> None:
-    """Legend outside the axes, to the right: it can never hide a curve or a limit line."""
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8,
-              frameon=False, **kw)
+def plot_run(res: Result, path: str | Path | None = None):
+    """xs, ST with its limits, and F_Dt / W with the liftoff intervals, for one run
+    (:func:`suspensionlab.sim.plotting.draw_run`, as :meth:`Result.plot`).
 
+    Parameters
+    ----------
+    res : Result
+        The run.
+    path : str or Path, optional
+        Write the figure there (atomically; the format from the suffix, default PNG) and
+        close it.
 
-def plot_run(res: Result, path: str | Path) -> Path:
-    """xs, ST with its limits, and F_Dt / W with the liftoff intervals, for one run."""
-    fig, ax = plt.subplots(3, 1, figsize=(7.5, 7), sharex=True)
-    t = res.t
-    prm = res.params
-    ax[0].plot(t, res.xr * 100, color="0.6", lw=1, label="road xr")
-    ax[0].plot(t, res.xs * 100, color="tab:red", lw=1.4, label="sprung mass xs")
-    ax[0].set_ylabel("position (cm)")
-    ax[1].plot(t, res.ST * 100, color="tab:red", lw=1.4, label="ST = xs - xu")
-    ax[1].axhline(prm.ST_C * 100, color="k", ls=":", lw=1,
-                  label=f"ST_C = {prm.ST_C * 100:g} cm,\nST_E = {prm.ST_E * 100:g} cm")
-    ax[1].axhline(prm.ST_E * 100, color="k", ls=":", lw=1)
-    ax[1].set_ylabel("suspension travel (cm)")
-    ax[2].plot(t, res.F_Dt / prm.W, color="tab:red", lw=1.4,
-               label="F_Dt / W\n(eq. 4, unclipped)")
-    ax[2].axhline(1, color="k", ls=":", lw=1, label="±1: |F_Dt| = W")
-    ax[2].axhline(-1, color="k", ls=":", lw=1)
-    for i, (a, b) in enumerate(res.metrics["liftoff_intervals"]):
-        ax[2].axvspan(a, b, color="tab:orange", alpha=0.3, lw=0,
-                      label="liftoff\n(F_contact = 0)" if i == 0 else None)
-    ax[2].set_ylabel("dynamic tire force / W (-)")
-    ax[2].set_xlabel("time (s)")
-    for a in ax:
-        a.grid(alpha=0.3)
-        _legend_right(a)
-    fig.suptitle(f"{_NAME.get(res.system, res.system)} on "
-                 f"{res.road.description or res.road.name}", fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path)
+    Returns
+    -------
+    matplotlib.figure.Figure or Path
+        The figure when no ``path`` is given; else the path written.
+    """
+    fig = draw_run(res)
+    return fig if path is None else _save(fig, path)
 
 
 def plot_controller(res: Result, path: str | Path) -> Path:

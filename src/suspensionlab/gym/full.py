@@ -114,6 +114,24 @@ class FullCarEnv(gym.Env):
         Append the pitch and roll rate gyros to the observation.
     seat : (float, float)
         The seat point (m from the CG, x forward, y left) of the comfort reward.
+
+    Notes
+    -----
+    The observation is float32[18] (float32[16] with ``gyros=False``), in the order of
+    :data:`FULL_OBSERVATIONS` then :data:`GYROS`, each reading as the ECU's ADC gives it
+    (noise, quantisation, saturation at its range). For corner i = 0, 1, 2, 3 (fl, fr, rl,
+    rr):
+
+    - ``obs[4 i]`` ST_<corner>: suspension travel, m (range +-0.1 m);
+    - ``obs[4 i + 1]`` as_<corner>: acceleration of the body point above the corner, m/s^2
+      (+-50 m/s^2);
+    - ``obs[4 i + 2]`` au_<corner>: wheel acceleration, m/s^2 (+-500 m/s^2);
+    - ``obs[4 i + 3]`` PL_<corner>: actuator load pressure, Pa (+-25e6 Pa);
+    - ``obs[16]`` pitch_rate: body pitch rate (nose down > 0), rad/s (+-250 deg/s);
+    - ``obs[17]`` roll_rate: body roll rate (left side up > 0), rad/s (+-250 deg/s).
+
+    The action is float32[4]: the valve current commands of fl, fr, rl, rr, mA, each within
+    +-u_max (``hardware.u_max_mA``).
     """
 
     metadata = {"render_modes": []}

@@ -133,6 +133,21 @@ class QuarterCarEnv(gym.Env):
     t_end : float, optional
         Episode length, s (default: the road's input end, or 3 s for a Case).
     reward : Reward, optional
+        The reward's references and penalties (default :class:`Reward`).
+
+    Notes
+    -----
+    The observation is float32[4], in the order of :data:`OBSERVATIONS`, each reading as
+    the ECU's ADC gives it (noise, quantisation, saturation at the range of
+    :data:`suspensionlab.hardware.options.ADC_RANGES`):
+
+    - ``obs[0]`` ST: suspension travel xs - xu, m (range +-0.1 m);
+    - ``obs[1]`` as: body (sprung-mass) acceleration, m/s^2 (+-50 m/s^2);
+    - ``obs[2]`` au: wheel (unsprung-mass) acceleration, m/s^2 (+-500 m/s^2);
+    - ``obs[3]`` PL: actuator load pressure, Pa (+-25e6 Pa).
+
+    The action is float32[1]: the valve current command u, mA, within +-u_max
+    (``hardware.u_max_mA``).
     """
 
     metadata = {"render_modes": []}

@@ -47,12 +47,13 @@ def new_flag() -> np.ndarray:
 
 
 def _compile_here(fn: Any, args: tuple) -> None:
-    """Compile (or load from the cache) ``fn`` for ``args`` in this thread."""
-    if not hasattr(fn, "typeof_pyval"):
-        return  # a plain-Python function
-    sig = tuple(fn.typeof_pyval(a) for a in args)
-    if sig not in fn.overloads:
-        fn.compile(sig)
+    """Compile (or load from the cache) ``fn`` for ``args`` in this thread, the first time
+    (typing the arguments on every call would cost more than the thread; a second signature
+    of the same kernel, which the package never makes, would compile in the helper thread:
+    Ctrl-C then waits for that compile)."""
+    if getattr(fn, "overloads", True):
+        return  # compiled already, or a plain-Python function
+    fn.compile(tuple(fn.typeof_pyval(a) for a in args))
 
 
 def call(fn: Callable, *args: Any) -> Any:

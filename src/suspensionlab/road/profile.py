@@ -69,6 +69,22 @@ class Road:
     table_c: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
     description: str = ""
 
+    def __repr__(self) -> str:
+        # the sizes, not the arrays: a table road has thousands of samples
+        desc = self.description if len(self.description) <= 60 else (
+            self.description[:57] + "...")
+        parts = [f"name={self.name!r}"]
+        if self.windows.shape[0]:
+            parts.append(f"windows={self.windows.shape[0]}")
+        if self.sines.shape[0]:
+            parts.append(f"sines={self.sines.shape[0]}")
+        if self.table_t.shape[0]:
+            parts.append(f"table={self.table_t.shape[0]} samples over "
+                         f"[{self.table_t[0]:g}, {self.table_t[-1]:g}] s")
+        if desc:
+            parts.append(f"description={desc!r}")
+        return f"Road({', '.join(parts)})"
+
     def __post_init__(self) -> None:
         for arr in (self.windows, self.sines, self.table_t, self.table_c):
             if not np.all(np.isfinite(arr)):

@@ -14,6 +14,7 @@ from ..infra.outdir import atomic_write
 from ..model.params import Params
 from ..road.profile import Road
 from ..scoring import metrics as _metrics
+from .plotting import draw_run
 
 # the columns every result has, in this order (passive runs have PL = Av = u = 0)
 BASE_COLUMNS = ("t", "xs", "vs", "xu", "vu", "PL", "Av", "xr", "vr", "F_Dt", "F_contact",
@@ -206,6 +207,24 @@ class Result(SignalAccess):
         """Compensation (%) per road window (Case 2: [bump, pothole]; docs/model.md section 7)."""
         return _metrics.compensation_windows(self.t, self.signals["xs"], self.signals["xr"],
                                              self.road.amplitude_windows())
+
+    def plot(self, fig: Any = None) -> Any:
+        """The run as a Matplotlib figure: xs and the road, ST with its limits, F_Dt / W with
+        the liftoff intervals (:func:`suspensionlab.sim.plotting.draw_run`; the same figure
+        ``suspensionlab run --out`` writes).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            An empty figure to draw into (default: a new ``matplotlib.pyplot`` figure, which
+            Jupyter shows).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure; ``fig.savefig("run.png")`` writes it.
+        """
+        return draw_run(self, fig)
 
     def to_dataframe(self):
         """A pandas DataFrame with one column per signal (SI units, u in mA)."""

@@ -9,6 +9,7 @@ message naming the argument.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any, Literal
 
@@ -35,7 +36,7 @@ from .checks import (
     run_params,
 )
 from .results import BASE_COLUMNS, Result, SimulationError, SimulationInterrupted, SolverStats
-from .systems import get_system
+from .systems import get_system, system_names
 
 #: the step of method="rk4" for the passive suspension when dt is not given, s
 RK4_PASSIVE_DT = 1e-4
@@ -63,9 +64,13 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
 
     Parameters
     ----------
-    system : {"passive", "nac", "annc"}
-        The passive suspension, the NAC (nonlinear filter, landing tire, adaptive RBF
-        backstepping) or the ANNC (the same controller without the filter).
+    system : str
+        ``"passive"`` or any registered controller, case-insensitive: the NAC (``"nac"``:
+        nonlinear filter, landing tire, adaptive RBF backstepping), the ANNC (``"annc"``,
+        the same controller without the filter), its ablations and the arena's baselines,
+        and any controller you register (docs/controllers.md). Built in:
+        {BUILT_IN}.
+        :func:`suspensionlab.sim.systems.system_names` lists them all.
     case : int, optional
         Road Case 1-4 of the paper (an integer). With neither ``case`` nor ``road``, Case 1.
     road : Road, optional
@@ -138,7 +143,8 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     True
     """
     if not isinstance(system, str):
-        raise TypeError(f"system must be 'passive', 'nac' or 'annc' (got {shown(system)})")
+        raise TypeError(f"system must be a string naming 'passive' or a controller: "
+                        f"{', '.join(system_names())} (got {shown(system)})")
     sysm = get_system(system)
     method = check_choice("method", method, METHODS)
     backend = check_choice("backend", backend, BACKENDS)
@@ -211,6 +217,12 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     Y = comp.outputs_on_grid(t_out, X, p, ra, len(sysm.output_names))
     return build_result(sysm, rd, prm, t_out, X, Y, stats,
                         diagnostics={"road_held_after_s": road_note} if road_note else None)
+
+
+# the built-in systems, read from the registry (a controller registered later is listed by
+# system_names(), which the docstring names)
+simulate_quarter.__doc__ = (simulate_quarter.__doc__ or "").replace("{BUILT_IN}", textwrap.fill(
+    ", ".join(system_names()), 84, subsequent_indent=" " * 8))
 
 
 def build_result(sysm, rd: Road, prm: Params, t_out, X, Y, stats,

@@ -19,6 +19,7 @@ from ..infra.outdir import atomic_write
 from ..scoring import metrics as _metrics
 from ..sim.results import SignalAccess, SolverStats, json_safe
 from .params import CORNERS, FullCarParams
+from .plotting import draw_corner_motion
 from .road4 import Road4
 
 BODY_COLUMNS = ("heave", "heave_rate", "heave_acc", "pitch", "pitch_rate", "pitch_acc",
@@ -65,7 +66,45 @@ class FullCarResult(SignalAccess):
     def __repr__(self) -> str:
         return (f"FullCarResult(system={self.system!r}, road={self.road.name[:40]!r}, "
                 f"samples={self.t.size}, t_end={float(self.t[-1]):g} s, "
+                f"status={self.status!r}, "
                 f"solver='{self.stats.method}, {self.stats.accepted_steps} steps')")
+
+    @cached_property
+    def limit_cycles(self) -> dict[str, _metrics.LimitCycle]:
+        """Per corner: does its valve current u keep oscillating once that corner's road
+        input is over (:func:`suspensionlab.scoring.metrics.detect_limit_cycle`, as the
+        quarter car's ``Result.limit_cycle``)."""
+        out = {}
+        for w in CORNERS:
+            t_from = _metrics.road_input_end(self.road[w].breakpoints(np.inf))
+            out[w] = _metrics.detect_limit_cycle(self.t, self.signals[f"u_{w}"], t_from)
+        return out
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, or ``"limit cycle (fl, rr)"`` naming the corners whose valve current
+        limit-cycles (:attr:`limit_cycles`), as the quarter car's Result repr says."""
+        bad = [w for w, lc in self.limit_cycles.items() if lc]
+        return f"limit cycle ({', '.join(bad)})" if bad else "ok"
+
+    def plot(self, fig: Any = None) -> Any:
+        """The run as a Matplotlib figure: body roll and pitch, the four travels with their
+        limits and the four tire loads
+        (:func:`suspensionlab.vehicle.plotting.draw_corner_motion`).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            An empty figure to draw into (default: a new ``matplotlib.pyplot`` figure, which
+            Jupyter shows).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure; ``fig.savefig("car.png")`` writes it.
+        """
+        return draw_corner_motion({self.system: self}, f"{self.system} on {self.road.name}",
+                                  fig)
 
     @property
     def columns(self) -> tuple[str, ...]:
