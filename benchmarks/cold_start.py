@@ -9,7 +9,8 @@ OLD_SRC and NEW_SRC are the ``src`` folders of two checkouts (``git worktree add
 terminal attached (stdout and stderr are pipes, as in CI). The rounds alternate old, new, so
 both see the same machine state. Printed per run and as medians: wall time, and the CPU time
 (user + sys) of the command and every worker process it waited for: on a shared machine the
-CPU time is the steadier figure, the wall time is what a user waits.
+CPU time is the steadier figure, the wall time is what a user waits. Each round also says
+whether the two versions wrote byte-identical ``metrics.json`` files.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ import tempfile
 import time
 
 
-def one(src: str, quick: bool) -> tuple[float, float]:
-    """(wall s, CPU s) of one cold ``reproduce`` of the version in ``src``."""
+def one(src: str, quick: bool) -> tuple[float, float, bytes]:
+    """(wall s, CPU s, metrics.json) of one cold ``reproduce`` of the version in ``src``."""
     with tempfile.TemporaryDirectory(prefix="suspensionlab-cold-") as tmp:
         env = dict(os.environ, PYTHONPATH=src, SUSPENSIONLAB_CACHE_DIR=f"{tmp}/cache",
                    NUMBA_CACHE_DIR=f"{tmp}/numba")
@@ -44,8 +45,9 @@ def one(src: str, quick: bool) -> tuple[float, float]:
                                capture_output=True, text=True).stdout.strip()
         if not check.startswith(src):
             raise SystemExit(f"{src} was not the version imported ({check})")
+        metrics = open(f"{tmp}/out/metrics.json", "rb").read()
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+    return wall, cpu, metrics
 
 
 def main() -> None:
@@ -60,11 +62,14 @@ def main() -> None:
     print(f"cold reproduce{' --quick' if a.quick else ''}, {a.rounds} round(s), "
           f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}", flush=True)
     for r in range(a.rounds):
+        written = {}
         for name in ("old", "new"):
-            wall, cpu = one(srcs[name], a.quick)
+            wall, cpu, written[name] = one(srcs[name], a.quick)
             got[name].append((wall, cpu))
             print(f"round {r + 1} {name}: wall {wall:6.1f} s  CPU (user+sys) {cpu:6.1f} s  "
                   f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        print(f"round {r + 1}: metrics.json byte-identical: "
+              f"{'yes' if written['old'] == written['new'] else 'NO'}", flush=True)
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in got.items()}
     for k in ("old", "new"):

@@ -145,3 +145,26 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_issue20_api_names():
+    """Issue 20, items 13, 14 and 16: the names a script uses for plots, interrupts and the
+    parallel compile."""
+    from matplotlib.figure import Figure
+
+    from suspensionlab import SimulationInterrupted
+    from suspensionlab.figures import plot_run, plt
+    from suspensionlab.numerics import interrupt
+    from suspensionlab.numerics.engine import INTERRUPTED
+    from suspensionlab.studies.paper.experiments import WARM_GROUPS, warm_up
+
+    res = simulate("passive", case=1, t_end=0.2)
+    for fig in (res.plot(), plot_run(res)):
+        assert isinstance(fig, Figure)
+        plt.close(fig)
+    assert issubclass(SimulationInterrupted, KeyboardInterrupt)
+    assert SimulationInterrupted("x", 1.0, 2.0, {}).status == "interrupted"
+    assert INTERRUPTED == 4 and interrupt.new_flag().tolist() == [0]
+    assert callable(interrupt.call) and set(WARM_GROUPS) == {"closed_loop", "passive",
+                                                             "hardware"}
+    assert warm_up(("passive",)) == ("passive",)
