@@ -18,12 +18,15 @@ import pytest
 
 WARM_AND_GO = r"""
 import json, sys
-from suspensionlab import SimulationInterrupted, simulate
+from suspensionlab import SimulationInterrupted, simulate, simulate_batch
 from suspensionlab.sim.sampled import simulate_sampled
 what = sys.argv[1]
 def go(t_end):
     if what == "quarter":
         return simulate("nac", case=2, t_end=t_end)
+    if what == "batch":
+        return simulate_batch("nac", [{}, {"ms": 300.0}], case=2, t_end=t_end, dt_out=1e-2,
+                              max_steps=10**7, threads=1)
     return simulate_sampled("nac", case=2, t_end=t_end, hardware="ecu-1kHz")
 go(0.01)
 print("go", flush=True)
@@ -54,7 +57,8 @@ def _interrupt(args: list[str], delay_s: float = 2.0) -> subprocess.CompletedPro
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
-@pytest.mark.parametrize("what, t_end", [("quarter", 600.0), ("sampled", 200.0)])
+@pytest.mark.parametrize("what, t_end", [("quarter", 600.0), ("sampled", 200.0),
+                                         ("batch", 600.0)])
 def test_ctrl_c_stops_a_compiled_run_with_the_time_reached(what, t_end):
     res = _interrupt(["-c", WARM_AND_GO, what, str(t_end)])
     assert res.returncode == 0, (res.returncode, res.stderr[-3000:])
@@ -62,7 +66,7 @@ def test_ctrl_c_stops_a_compiled_run_with_the_time_reached(what, t_end):
     assert not got.get("finished"), "the run ignored Ctrl-C and ran to t_end"
     assert 0.0 < got["t"] < t_end and got["t_end"] == pytest.approx(t_end)
     assert got["status"] == "interrupted" and got["kbi"]
-    assert "interrupted at t = " in got["msg"] and got["state"]
+    assert "interrupted at t = " in got["msg"] and (got["state"] or what == "batch")
 
 
 CLI = r"""

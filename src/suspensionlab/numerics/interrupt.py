@@ -29,6 +29,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 
 #: flag values: 0 run on, 1 asked to stop, 2 the kernel stopped on it
@@ -89,9 +90,11 @@ def call(fn: Callable, *args: Any) -> Any:
     _compile_here(fn, (*args, stop))
     box: dict[str, Any] = {}
     done = threading.Event()
+    n_threads = numba.get_num_threads()  # thread-local in Numba: the caller's, for prange
 
     def target() -> None:
         try:
+            numba.set_num_threads(n_threads)
             box["value"] = fn(*args, stop)
         except BaseException as exc:  # handed to the caller's thread
             box["error"] = exc

@@ -35,6 +35,7 @@ from .checks import (
     output_grid,
     resolve_road,
 )
+from .results import SimulationInterrupted
 from .systems import System, get_system
 
 SIGNALS = ("xs", "xr", "ST", "Rh", "F_Dt", "PL", "u", "as")
@@ -289,10 +290,11 @@ def simulate_batch(system: str, variants, case: int | None = None, road: Road | 
             S, status, t_fail, steps = interrupt.call(
                 fn, X0, P, ra, t_out, bps, rtol, ATOL, XLIM, max_step, 1e-12, max_steps,
                 DP5_TABLEAU, sysm.n_work, len(sysm.output_names), src, idx)
-            if np.any(status == INTERRUPTED):
-                raise KeyboardInterrupt(f"simulate_batch: {sysm.name}: interrupted at variant "
-                                        f"{b0 + int(np.argmax(status == INTERRUPTED))} of "
-                                        f"{len(prms)}")
+            if np.any(status == INTERRUPTED):  # the first variant stopped, and its time
+                j = int(np.argmax(status == INTERRUPTED))
+                raise SimulationInterrupted(f"simulate_batch {sysm.name}, variant {b0 + j} of "
+                                            f"{len(prms)}", float(t_fail[j]),
+                                            float(t_out[-1]), {})
             for j, pr in enumerate(chunk):
                 row: dict[str, Any] = {k: pr.value(k) for k in keys}
                 row["status"] = "ok" if status[j] == OK else STATUS.get(int(status[j]),

@@ -59,7 +59,7 @@ class SimulationInterrupted(KeyboardInterrupt):
     t_end : float
         The time it was to reach, s.
     state : dict
-        Every state by name at ``t``.
+        Every state by name at ``t`` (empty for a batch, which keeps no final states).
     """
 
     status = "interrupted"
