@@ -185,7 +185,9 @@ def _hybrid_and_dp5(system, case, t_end, params=None):
     args = (sysm.initial_state(prm), sysm.pack(prm), rd.arrays, t_out,
             rd.breakpoints(float(t_out[-1])), 1e-6, atol, xlim, 1e-2, 1e-12, 10**7, DP5_TABLEAU,
             sysm.n_work)
-    return rosenbrock.hybrid(sysm.compiled)(*args), sysm.compiled.dopri5(*args)
+    # with a stop flag, as simulate calls them (the same compiled variant: no extra compile)
+    return (rosenbrock.hybrid(sysm.compiled)(*args, np.zeros(1, np.int64)),
+            sysm.compiled.dopri5(*args, np.zeros(1, np.int64)))
 
 
 def test_switching_kernel():
