@@ -12,6 +12,7 @@ import math
 import re
 import shutil
 import sys
+import time
 from pathlib import Path
 
 import typer
@@ -40,7 +41,7 @@ from ..model.params import ParameterError, Params
 from ..road.profile import case as road_case
 from ..road.profile import from_csv
 from ..scoring.metrics import METRIC_UNITS
-from ..sim.results import SimulationError
+from ..sim.results import SimulationError, SimulationInterrupted
 from ..sim.sampled import simulate_sampled
 from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league
@@ -64,6 +65,9 @@ def _flags_without_metavar(params: list) -> list:
             p.metavar = ""
     return params
 
+
+#: set once a command has printed its own line for an interrupt (no second, generic one)
+_INTERRUPT_SAID: list[bool] = []
 
 #: what an interrupted command kept (the line Ctrl-C prints)
 INTERRUPTED_NOTE = {
@@ -108,7 +112,7 @@ class _Group(TyperGroup):
             _print_error("error", "aborted")
             rv, aborted = 130, True
         code = rv if isinstance(rv, int) else 0
-        if code == 130 and not aborted:  # typer turns Ctrl-C into a silent exit 130
+        if code == 130 and not aborted and not _INTERRUPT_SAID:  # a silent exit 130
             _print_error("interrupted", "stopped by Ctrl-C; " + INTERRUPTED_NOTE.get(
                 ctx_name, "nothing of this run was kept"))
         if standalone_mode:
@@ -282,6 +286,10 @@ def _run_one(case, road, system, t_end, prm, dt_out, rtol, method, dt, hardware,
                            method=method, dt=dt)
     except SimulationError as exc:
         _fail_simulation(exc)
+    except SimulationInterrupted as exc:  # Ctrl-C inside the compiled loop: where it was
+        _print_error("interrupted", str(exc))
+        _INTERRUPT_SAID.append(True)
+        raise typer.Exit(130) from None
     except (ValueError, TypeError) as exc:
         _fail(str(exc))
     return res
@@ -418,9 +426,22 @@ def reproduce(out: Path = typer.Option(Path("reproduce_out"), "--out",
                       TextColumn("{task.description}"), TimeElapsedColumn(), console=err_console,
                       transient=True) as bar:
             task = bar.add_task("starting", total=None)
+            plain = not err_console.is_terminal  # no bar without a terminal: lines instead
+            t_start = time.perf_counter()
+            done = [0]
 
             def step(msg: str) -> None:
                 bar.update(task, advance=1, description=msg)
+                done[0] += 1
+                if plain:
+                    total = bar.tasks[0].total
+                    of = f"/{total:.0f}" if total else ""
+                    _say(f"reproduce: [{done[0]}{of}] {msg} "
+                         f"({time.perf_counter() - t_start:.0f} s)", err=True)
+
+            if plain:
+                _say("reproduce: started; a first run compiles the simulation kernels (about a "
+                     "minute, once per version: later runs reuse the cache)", err=True)
 
             try:
                 doc = write_report(out, quick=quick, params=prm, progress=step,

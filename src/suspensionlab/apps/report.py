@@ -444,7 +444,7 @@ def _write_report(out: Path, quick: bool, params: Params | None,
     plan = Plan.quick() if quick else Plan.full()
     docs = {name: packaged_doc(name) for name, _, _ in EMBEDDED_DOCS}  # before the work
     if total:
-        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 18)
+        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 19)
     t0 = time.perf_counter()
     tmp = _outdir.make_temp_dir(out)  # out: claimed, locked and replaceable (write_report)
     try:

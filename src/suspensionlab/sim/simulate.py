@@ -9,6 +9,7 @@ message naming the argument.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any, Literal
 
@@ -16,8 +17,8 @@ import numpy as np
 
 from ..infra.checks import check_choice, shown
 from ..model.params import Params
-from ..numerics import rosenbrock
-from ..numerics.engine import DP5_TABLEAU, NONFINITE, OK, TOO_MANY
+from ..numerics import interrupt, rosenbrock
+from ..numerics.engine import DP5_TABLEAU, INTERRUPTED, NONFINITE, OK, TOO_MANY
 from ..road.profile import Road
 from .checks import (
     BACKENDS,
@@ -35,8 +36,8 @@ from .checks import (
     road_end_note,
     run_params,
 )
-from .results import BASE_COLUMNS, Result, SimulationError, SolverStats
-from .systems import get_system
+from .results import BASE_COLUMNS, Result, SimulationError, SimulationInterrupted, SolverStats
+from .systems import get_system, system_names
 
 #: the step of method="rk4" for the passive suspension when dt is not given, s
 RK4_PASSIVE_DT = 1e-4
@@ -64,9 +65,13 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
 
     Parameters
     ----------
-    system : {"passive", "nac", "annc"}
-        The passive suspension, the NAC (nonlinear filter, landing tire, adaptive RBF
-        backstepping) or the ANNC (the same controller without the filter).
+    system : str
+        ``"passive"`` or any registered controller, case-insensitive: the NAC (``"nac"``:
+        nonlinear filter, landing tire, adaptive RBF backstepping), the ANNC (``"annc"``,
+        the same controller without the filter), its ablations and the arena's baselines,
+        and any controller you register (docs/controllers.md). Built in:
+        {BUILT_IN}.
+        :func:`suspensionlab.sim.systems.system_names` lists them all.
     case : int, optional
         Road Case 1-4 of the paper (an integer). With neither ``case`` nor ``road``, Case 1.
     road : Road, optional
@@ -139,7 +144,8 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     True
     """
     if not isinstance(system, str):
-        raise TypeError(f"system must be 'passive', 'nac' or 'annc' (got {shown(system)})")
+        raise TypeError(f"system must be a string naming 'passive' or a controller: "
+                        f"{', '.join(system_names())} (got {shown(system)})")
     sysm = get_system(system)
     method = check_choice("method", method, METHODS)
     backend = check_choice("backend", backend, BACKENDS)
@@ -176,20 +182,25 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     if backend == "numba" and method in ("rosenbrock", "auto"):
 
         kern = rosenbrock.kernel(comp) if method == "rosenbrock" else rosenbrock.hybrid(comp)
-        X, status, tf, xf, st = kern(x_init, p, ra, t_out, bps, rtol, atol, xlim, max_step,
-                                     1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(kern, x_init, p, ra, t_out, bps, rtol, atol,
+                                               xlim, max_step, 1e-12, max_steps, DP5_TABLEAU,
+                                               sysm.n_work)
         detail = ""
     elif backend == "numba" and method == "dopri5":
-        X, status, tf, xf, st = comp.dopri5(x_init, p, ra, t_out, bps, rtol, atol, xlim,
-                                            max_step, 1e-12, max_steps, DP5_TABLEAU, sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.dopri5, x_init, p, ra, t_out, bps, rtol,
+                                               atol, xlim, max_step, 1e-12, max_steps,
+                                               DP5_TABLEAU, sysm.n_work)
         detail = ""
     elif backend == "numba":
-        X, status, tf, xf, st = comp.rk4(x_init, p, ra, t_out, bps, xlim, dt, max_steps,
-                                         sysm.n_work)
+        X, status, tf, xf, st = interrupt.call(comp.rk4, x_init, p, ra, t_out, bps, xlim, dt,
+                                               max_steps, sysm.n_work)
         detail = ""
     else:
         X, status, tf, xf, st, detail = comp.scipy(x_init, p, ra, t_out, bps, rtol, atol,
                                                    xlim, max_step, scipy_method, max_steps)
+    if status == INTERRUPTED:
+        raise SimulationInterrupted(f"{sysm.name} on {rd.name}", float(tf), float(t_out[-1]),
+                                    dict(zip(sysm.state_names, map(float, xf))))
     if status != OK:
         state = dict(zip(sysm.state_names, map(float, xf)))
         hint = None
@@ -208,6 +219,12 @@ def simulate_quarter(system: str = "nac", case: int | None = None, road: Road | 
     Y = comp.outputs_on_grid(t_out, X, p, ra, len(sysm.output_names))
     return build_result(sysm, rd, prm, t_out, X, Y, stats,
                         diagnostics={"road_held_after_s": road_note} if road_note else None)
+
+
+# the built-in systems, read from the registry (a controller registered later is listed by
+# system_names(), which the docstring names)
+simulate_quarter.__doc__ = (simulate_quarter.__doc__ or "").replace("{BUILT_IN}", textwrap.fill(
+    ", ".join(system_names()), 84, subsequent_indent=" " * 8))
 
 
 def build_result(sysm, rd: Road, prm: Params, t_out, X, Y, stats,
