@@ -31,7 +31,9 @@ def _modules():
 
 def test_the_layers_contract_holds():
     """import-linter's layers contract of pyproject.toml (imports inside functions count)."""
-    exe = shutil.which("lint-imports") or str(Path(sys.executable).with_name("lint-imports"))
+    # this interpreter's own script first: another lint-imports on PATH may not see the package
+    own = Path(sys.executable).with_name("lint-imports")
+    exe = str(own) if own.exists() else shutil.which("lint-imports")
     out = subprocess.run([exe, "--config", str(ROOT / "pyproject.toml")], cwd=ROOT,
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
