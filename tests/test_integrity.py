@@ -306,10 +306,10 @@ def test_compare_never_starts_more_workers_than_runs(monkeypatch):
     monkeypatch.setattr(R, "process_pool", pool)
     df = R.compare(["passive", "skyhook"], ["case1"], budgets="ideal", workers=512)
     assert len(df) == 2 and asked == [2]
-    with pytest.raises(ValueError, match="workers must be a whole number from 1 to 512"):
+    with pytest.raises(ValueError, match="workers must be at most 512"):
         R.compare(["passive", "skyhook"], ["case1"], budgets="ideal", workers=100_000)
     r = invoke("compare", "--controllers", "passive", "--roads", "case1", "--workers", "100000")
-    assert r.exit_code == 2 and "1 to 512" in r.output
+    assert r.exit_code == 2 and "--workers must be at most 512" in r.output
 
 
 def test_a_league_too_large_to_finish_is_refused_with_its_size():

@@ -130,10 +130,14 @@ def check_workers(workers: object, what: str = "workers") -> int:
     what : str
         The argument's name in the message.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or \
-            not 1 <= workers <= MAX_WORKERS:
+    if isinstance(workers, bool) or not isinstance(workers, int):
         raise ValueError(f"{what} must be a whole number from 1 to {MAX_WORKERS} (got "
                          f"{one_line(repr(workers), 40)})")
+    if workers < 1:
+        raise ValueError(f"{what} must be >= 1 (got {workers})")
+    if workers > MAX_WORKERS:
+        raise ValueError(f"{what} must be at most {MAX_WORKERS}, a process each (got "
+                         f"{workers}); fewer than that are started when there is less work")
     return workers
 
 
