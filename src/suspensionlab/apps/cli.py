@@ -591,9 +591,14 @@ def tune(spec: Path = typer.Argument(..., metavar="SPEC", help="tuning spec (TOM
         t.add_column(col)
     for _, r in front.iterrows():
         t.add_row(str(int(r.number)), *(f"{r[k]:.4g}" for k in sp.objective_keys))
-    console.print(t)
-    _say(f"wrote {out}/trials.csv, pareto.csv, pareto.png, summary.md, summary.html and "
-         "params/")
+    if len(front):
+        console.print(t)
+    else:  # no empty table: why nothing is feasible, and the nearest trial
+        console.print(t.title)
+        _say(tn.no_feasible_note(df, sp))
+    files = ", ".join(tn.OUTPUTS) + (f" and params/ ({len(front)} parameter files)"
+                                     if len(front) else "")
+    _say(f"wrote {out}/: {files}")
 
 
 def main() -> None:  # pragma: no cover

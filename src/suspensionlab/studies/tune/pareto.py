@@ -142,7 +142,7 @@ def write_outputs(df, spec: TuneSpec, out: Path) -> None:
         The study's output folder.
     """
     front = pareto(df, spec.objective_keys)
-    names = list(OUTPUTS) + [f"params/trial_{int(n)}.toml" for n in front.number]
+    names = written_outputs(front)
     outdir.check_free(out, names)
     outdir.record(out, names)
     outdir.atomic_write(out / "trials.csv", lambda f: df.to_csv(f, index=False))
@@ -197,6 +197,65 @@ def _figure(df, front, spec: TuneSpec) -> bytes:
 def _label(key: str) -> str:
     base = SCORE_LABELS.get(key, key)
     return f"{base} / passive" if key in RATIO_KEYS else base
+
+
+def closest_trials(df, spec: TuneSpec, n: int = 5):
+    """The COMPLETE trials nearest to feasible: fewest constraints violated, then the
+    smallest total violation, then the first objective; with ``n_violated``, ``violation``
+    and ``violates`` (the violated constraints with their values) columns.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    spec : TuneSpec
+        The validated spec.
+    n : int
+        How many trials.
+    """
+    done = df[df.state == "COMPLETE"].copy()
+    cols = [f"c_{c}" for c in spec.constraint_names]
+    v = done[cols].to_numpy(dtype=float) if len(done) else np.zeros((0, len(cols)))
+    done["n_violated"] = (v > 0).sum(axis=1)
+    done["violation"] = np.clip(v, 0, None).sum(axis=1)
+    done["violates"] = [", ".join(f"{c} {_fmt(x)}" for c, x in zip(spec.constraint_names, row)
+                                  if x > 0) for row in v]
+    keys = ["n_violated", "violation", *spec.objective_keys[:1]]
+    return done.sort_values(keys, kind="stable").head(n)
+
+
+def written_outputs(front) -> list[str]:
+    """The files :func:`write_outputs` writes for a Pareto front: the fixed outputs, and
+    ``params/trial_<n>.toml`` only for the points of a non-empty front.
+
+    Parameters
+    ----------
+    front : pandas.DataFrame
+        The Pareto front (:func:`pareto`).
+    """
+    return list(OUTPUTS) + [f"params/trial_{int(n)}.toml" for n in front.number]
+
+
+def no_feasible_note(df, spec: TuneSpec) -> str:
+    """One line for a study without a feasible trial: which constraint binds and the trial
+    nearest to feasible, with what it violates; "" if some trial is feasible.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The trials (:func:`trials_frame`).
+    spec : TuneSpec
+        The validated spec.
+    """
+    done = df[df.state == "COMPLETE"]
+    if not len(done) or done.feasible.astype(bool).any():
+        return ""
+    b = binding_constraints(df, spec)[0]
+    near = closest_trials(df, spec, 1).iloc[0]
+    return (f"No trial met every constraint: {b['constraint']} is violated by {b['violated']} "
+            f"of {len(done)} trials ({b['only_violated']} by it alone). Nearest to feasible: "
+            f"trial {int(near.number)}, violating {near.violates} (values > 0; docs/tune.md); "
+            f"`--export {int(near.number)}` writes its parameter file. No params/ written.")
 
 
 def _table(d, cols: list[str]) -> list[str]:
@@ -260,8 +319,15 @@ def summary_markdown(df, front, spec: TuneSpec) -> str:
     if len(front):
         lines += _table(front, ["number", *spec.objective_keys, *spec.parameters])
         lines += ["", "Each point's parameter file: `params/trial_<number>.toml`."]
+    elif len(done):
+        lines.append(no_feasible_note(df, spec))
+        near = closest_trials(df, spec)
+        lines += ["", "The trials nearest to feasible (fewest constraints violated, then the "
+                      "smallest total violation):", ""]
+        lines += _table(near, ["number", "n_violated", "violates", *spec.objective_keys,
+                               *spec.parameters])
     else:
-        lines.append("No feasible trial yet.")
+        lines.append("No trial complete yet.")
     lines += ["", "## Constraints", "",
               "Trials violating each (most often first); `only` counts the trials it alone "
               "made infeasible; `front max` is its largest value on the front (0 = binding).",

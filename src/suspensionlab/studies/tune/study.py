@@ -59,11 +59,13 @@ from ...scoring.metrics import detect_limit_cycle
 from ...scoring.scores import scores
 from ...sim.results import SimulationError
 from ...sim.sampled import simulate_sampled
-from .pareto import OUTPUTS, PENALTY, param_file_text, pareto, trials_frame, write_outputs
+from .pareto import (OUTPUTS, PENALTY, closest_trials, no_feasible_note, param_file_text, pareto,
+                     trials_frame, write_outputs, written_outputs)
 from .spec import RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
 
 __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict", "evaluate",
-           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY"]
+           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY", "closest_trials",
+           "no_feasible_note", "written_outputs"]
 
 STUDY_DB = "study.db"
 LOCK = "study.lock"
@@ -266,15 +268,17 @@ def _constraints_func(trial) -> list[float]:
     return [float(v) for v in c.values()] or [1.0]
 
 
-def _sampler(spec: TuneSpec, n_existing: int):
+def _sampler(spec: TuneSpec, number: int):
     import optuna
 
     old = {} if hasattr(optuna.trial.Trial, "set_constraint") else {
         "constraints_func": _constraints_func}
 
-    # a resumed study must not replay the random draws of its first run: the seed moves on
-    # with the number of trials already in the study (still reproducible)
-    seed = (spec.study.seed * 1_000_003 + n_existing) % 2**32
+    # one sampler per trial, seeded by the trial's number: trial n's draws depend only on the
+    # seed, n and the trials told before it, so a resumed study asks exactly what an
+    # uninterrupted one would have (Optuna's samplers keep their state in the study storage,
+    # apart from the random stream that this reseeding replaces)
+    seed = (spec.study.seed * 1_000_003 + number) % 2**32
     if spec.study.sampler == "tpe":
         return optuna.samplers.TPESampler(seed=seed, **old)
     return optuna.samplers.NSGAIISampler(population_size=spec.study.population or 50,
@@ -503,8 +507,11 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
     total = spec.study.trials
     with _study_lock(out):
         study = _open_study(spec, out)
-        study.sampler = _sampler(spec, len(study.trials))
         state = optuna.trial.TrialState
+
+        def ask():
+            study.sampler = _sampler(spec, len(study.get_trials(deepcopy=False)))
+            return study.ask()
         try:
             with _Evaluator(spec, workers, scheduler) as ev:
                 while True:
@@ -512,11 +519,13 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
                     n_done = sum(t.state == state.COMPLETE for t in trials)
                     if progress:
                         progress(n_done, total)
-                    # a killed run's trials first, under their own numbers
+                    # a killed run's trials first, under their own numbers and alone: a
+                    # new trial is asked only once every earlier one is told, as in an
+                    # uninterrupted run
                     batch = [optuna.trial.Trial(study, t._trial_id) for t in trials
                              if t.state == state.RUNNING][:workers]
-                    n_new = min(workers - len(batch), total - n_done - len(batch))
-                    batch += [study.ask() for _ in range(max(n_new, 0))]
+                    if not batch:
+                        batch = [ask() for _ in range(max(min(workers, total - n_done), 0))]
                     if not batch:
                         break
                     jobs = [_ask_params(t, spec) for t in batch]
