@@ -109,7 +109,10 @@ def test_twice_gives_identical_metrics(quick_report, tmp_path):
     out, _ = quick_report
     out2 = tmp_path / "again"
     write_report(out2, quick=True)
-    assert (out / "metrics.json").read_bytes() == (out2 / "metrics.json").read_bytes()
+    # the numbers are identical; the provenance records when each ran (issue 20 item 5)
+    a, b = (json.loads((o / "metrics.json").read_text()) for o in (out, out2))
+    assert a.pop("provenance")["date"] and b.pop("provenance")["date"]
+    assert a == b
 
 
 def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch):

@@ -34,6 +34,7 @@ from ..infra.outdir import (
 from ..infra.version import __version__
 from ..model.gains import default as gain_default
 from ..model.params import ParameterError, Params
+from ..model.valve import rated_current_mA
 from ..road.profile import case as road_case
 from ..road.profile import from_csv
 from ..scoring.metrics import METRIC_UNITS
@@ -43,6 +44,7 @@ from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league
 from ..studies.compare.run import compare as run_compare
 from ..studies.compare.run import plan
+from ..studies.compare.verdict import flags as league_flags
 from ..studies.sweep import SweepFailed, run_sweep
 from ..studies.tune import study as tn
 from .report import write_report
@@ -472,10 +474,10 @@ def compare(controllers: str = typer.Option(
                 "passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc", "--controllers",
                 help="comma-separated systems (suspensionlab.sim.systems.SYSTEMS)"),
             roads: str = typer.Option(
-                "case1,case2,case3,case4,bump:0.05x2.5@20,iso:C@20:len=100", "--roads",
+                "case1,case2,case3,case4,bump:0.05x2.5@20,iso:C@20:len=1200", "--roads",
                 help="comma-separated road specs: case1..case4, iso:C@20[:len=200:seed=3], "
                 "bump:0.05x2.5@20, pothole:0.04x1.0@15, step:0.02@10, sine:0.01@2Hz"),
-            seeds: int = typer.Option(1, "--seeds", help="seeds of every ISO 8608 road"),
+            seeds: int = typer.Option(3, "--seeds", help="seeds of every ISO 8608 road"),
             budgets: str = typer.Option("ideal,rated", "--budgets",
                                         help="valve-current budgets: ideal, rated or both"),
             out: Path | None = typer.Option(None, "--out",
@@ -487,7 +489,12 @@ def compare(controllers: str = typer.Option(
             vehicle: str = typer.Option(
                 "quarter", "--vehicle", help="quarter (default) or full: the full car, "
                 "--params every corner, road specs with :wheels=fl|left|... "
-                "(docs/vehicle.md)")
+                "(docs/vehicle.md)"),
+            gains: str = typer.Option(
+                "tuned", "--gains", help="tuned (default): each controller at the gains its "
+                "tuning study shipped for the budget (docs/baselines.md), hand-picked where "
+                "it has none; hand: every controller at its hand-picked gains (the paper's "
+                "for the NAC) or those of --params")
             ) -> None:
     """The controller arena: every controller on the same plant, roads and scores."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -500,7 +507,7 @@ def compare(controllers: str = typer.Option(
     if vehicle not in ("quarter", "full"):
         _fail(f"--vehicle must be quarter or full (got {vehicle!r})")
     try:
-        jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle)
+        jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle, gains=gains)
         if out is not None:
 
             claim(out, "compare")
@@ -514,19 +521,21 @@ def compare(controllers: str = typer.Option(
             df = run_compare(controllers, roads, seeds, budgets, params=prm, workers=workers,
                              scheduler=scheduler,
                              progress=lambda done, n: bar.update(task, completed=done),
-                             vehicle=vehicle)
+                             vehicle=vehicle, gains=gains)
         except ValueError as exc:
             bar.stop()
             _fail(str(exc))
-    lg = league(df)
+    lg = league(df, rated_current_mA(prm) if vehicle != "full" else None)
     t = Table(title=Text(f"suspensionlab compare{' --vehicle full' * (vehicle == 'full')}: "
                          f"{len(df)} runs"))
-    for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)", "tire load rms / W",
-                "peak |ST| (m)", "peak u (mA)"):
+    for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)",
+                "tire load rms / static load", "peak |ST| (m)", "peak u (mA)",
+                "limit breaches"):
         t.add_column(col, overflow="fold")
     for _, r in lg.iterrows():
         t.add_row(r.road, r.budget, r.controller, f"{r.finished}/{r.runs}",
-                  *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)))
+                  *(f"{v:.4g}" for v in (r.aw_rms, r.tire_load_rms, r.st_peak, r.u_peak_mA)),
+                  league_flags(r) or "none")
     console.print(t)
     if out is not None:
 

@@ -23,7 +23,7 @@ import numpy as np
 from ..figures import run as F
 from ..infra import outdir as _outdir
 from ..infra.outdir import atomic_write_text
-from ..infra.version import __version__
+from ..infra.version import __version__, provenance, provenance_line
 from ..model.params import Params
 from ..studies import onhardware as H
 from ..studies.paper.claims import (
@@ -442,9 +442,11 @@ def write_report(out: Path, quick: bool = False, params: Params | None = None,
             paths[num] = F.save_both(figs[num], tmp / "figures" / f"figure{num:02d}")
             if progress:
                 progress(f"figure {num}")
+        prov = provenance()
         doc = _document(runs, sweep, claims, claim_by_id, prm, paths, tmp, quick, docs,
-                        readings, hw)
+                        readings, hw, prov)
         metrics = _metrics_doc(runs, sweep, claims, prm, plan, quick, readings)
+        metrics["provenance"] = prov
         metrics["hardware"] = {"targets": hw["targets"], "label": hw["label"],
                                "runs": _clean(hw["table"].to_dict(orient="records"))}
         atomic_write_text(tmp / "metrics.json", json.dumps(metrics, indent=1, sort_keys=True)
@@ -578,7 +580,7 @@ def _hardware_section(d: Doc, hw: dict[str, Any]) -> None:
 
 def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: bool,
               docs: dict[str, str], readings: dict | None = None,
-              hw: dict[str, Any] | None = None) -> Doc:
+              hw: dict[str, Any] | None = None, prov: dict[str, Any] | None = None) -> Doc:
     d = Doc()
     d.h(1, "suspensionlab: the NAC electrohydraulic active suspension, reproduced")
     held = sum(c["holds"] for c in claims)
@@ -588,6 +590,7 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
         f"suspensionlab {__version__} on the corrected model ([the model as implemented]"
         f"(#model), [errata](#errata)): {held} of {len(claims)} claims hold "
         f"([Claims](#claims)). {mode}".rstrip())
+    d.p("**Provenance.** " + provenance_line(prov) + " (metrics.json: `provenance`).")
     _reading_guide(d, prm)
     caps = _captions(runs, sweep, claim_by_id)
     d.h(2, "Figures", "figures")

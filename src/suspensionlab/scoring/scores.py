@@ -44,11 +44,12 @@ SCORE_UNITS = {"aw_rms": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "crest_fac
 #: lower is better for every score
 SCORE_LABELS = {"aw_rms": "Wk r.m.s. (m/s^2)", "vdv": "VDV (m/s^1.75)", "mtvv": "MTVV (m/s^2)",
                 "crest_factor": "crest factor", "rms_accel": "r.m.s. accel. (m/s^2)",
-                "tire_load_rms": "r.m.s. tire load / W", "liftoff_share": "share in the air",
+                "tire_load_rms": "r.m.s. tire load / static load",
+                "liftoff_share": "share in the air",
                 "liftoff_time_s": "time in the air (s)", "st_peak": "peak |ST| (m)",
                 "st_rms": "r.m.s. ST (m)", "travel_use": "travel use",
                 "u_rms_mA": "r.m.s. current (mA)", "u_peak_mA": "peak current (mA)",
-                "pl_peak_ratio": "peak |PL| / Ps", "hydraulic_power_W": "supply power (W)"}
+                "pl_peak_ratio": "peak |PL| / Ps", "hydraulic_power_W": "supply power (watts)"}
 
 
 def valve_flow(av: np.ndarray, pl: np.ndarray, prm) -> np.ndarray:

@@ -93,6 +93,7 @@ from ..infra.checks import SpecError, did_you_mean
 from ..infra.cluster import local_cluster
 from ..infra.outdir import atomic_write, atomic_write_text
 from ..infra.parallel import check_scheduler, connect
+from ..infra.version import provenance, provenance_line
 from ..model.gains import GainError, owner_of, qualify, running
 from ..model.params import ParameterError, Params, is_parameter, make_params, read_toml
 from ..road.profile import Road, from_csv
@@ -1033,6 +1034,7 @@ def finalise(out: Path, spec: Spec, plan: Plan, manifest: Manifest) -> dict[str,
                      for ext in ("png", "svg")])
     atomic_write(out / "runs.parquet", lambda f: df.to_parquet(f, index=False), binary=True)
     summary = summarise(df, list(plan.names))
+    summary["provenance"] = provenance()
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True))
     _summary_md(out, summary)
 
@@ -1078,6 +1080,8 @@ def _summary_md(out: Path, s: dict) -> None:
 
     lines = ["# Sweep summary", "", f"{s['runs']} runs; parameters varied: "
              + (", ".join(s["parameters"]) or "none"), "",
+             "Provenance: " + provenance_line(s.get("provenance")) + " (summary.json: "
+             "`provenance`).", "",
              "| system / road | runs | finished | P(liftoff) | P(travel limit) | "
              "max_abs_xs median (m) | compensation median (%) |", "|---|---|---|---|---|---|---|"]
     for k, g in s["groups"].items():

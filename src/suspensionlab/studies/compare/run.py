@@ -14,6 +14,7 @@ that the engine refuses up front, is a row with its status, not a crash.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,9 +24,11 @@ import numpy as np
 from ...api import simulate
 from ...controllers.registry import run_registered, snapshot
 from ...infra.parallel import connect, process_pool
-from ...model.params import Params
+from ...model.params import Params, read_toml
 from ...model.valve import rated_current_mA
-from ...presets import resolve_params
+from ...presets import PresetError, resolve_params
+from ...presets import names as preset_names
+from ...presets import path as preset_path
 from ...road.events import parse_road_spec
 from ...scoring.scores import SCORE_KEYS, empty_scores, scores
 from ...sim.results import SimulationError
@@ -36,9 +39,47 @@ from ...vehicle.simulate import SYSTEM_NAMES
 from .full import run_full_job
 
 BUDGETS = ("ideal", "rated")
-#: the league anyone can run in under a minute (README)
+#: the default league (README): the paper's Cases, a bump and 60 s of ISO 8608 class C at
+#: 20 m/s (1200 m), over DEFAULT_SEEDS seeds, long enough to resolve the body mode
 DEFAULT_CONTROLLERS = ("passive", "skyhook", "groundhook", "hybrid", "lqr", "lk", "nac", "annc")
-DEFAULT_ROADS = ("case1", "case2", "case3", "case4", "bump:0.05x2.5@20", "iso:C@20:len=100")
+DEFAULT_ROADS = ("case1", "case2", "case3", "case4", "bump:0.05x2.5@20", "iso:C@20:len=1200")
+DEFAULT_SEEDS = 3
+#: which gains each controller runs at: "tuned" (the presets the baseline tuning studies
+#: shipped, scripts/baselines and docs/baselines.md; the hand-picked gains where a
+#: controller has none) or "hand" (the hand-picked defaults of Params: the paper's for the NAC)
+GAINS = ("tuned", "hand")
+#: (controller, budget) -> the preset of its tuned gains: each baseline was tuned for each
+#: budget; the NAC by the hardware study (docs/hardware.md), for the rated current only
+TUNED_PRESETS = {**{(c, b): f"{c}-{b}" for c in ("skyhook", "groundhook", "hybrid", "lqr", "hinf")
+                    for b in BUDGETS},
+                 ("nac", "ideal"): "hardware-1kHz", ("nac", "rated"): "hardware-1kHz"}
+
+
+def tuned_preset(controller: str, budget: str) -> str | None:
+    """The preset of ``controller``'s tuned gains for ``budget``, None if it has none shipped.
+
+    Parameters
+    ----------
+    controller : str
+        A system name.
+    budget : {"ideal", "rated"}
+        The current budget.
+    """
+    name = TUNED_PRESETS.get((controller, budget))
+    return name if name is not None and name in preset_names() else None
+
+
+@functools.cache
+def preset_gains(name: str) -> dict[str, Any]:
+    """The fields a preset sets (its TOML's keys and values), to lay over a league's params.
+
+    Parameters
+    ----------
+    name : str
+        A preset name (:func:`suspensionlab.presets.names`).
+    """
+    data = read_toml(preset_path(name), PresetError, f"preset {name}")
+    return dict(data.get("params", data))
 
 
 @dataclass(frozen=True)
@@ -59,6 +100,9 @@ class Job:
         Final time, s.
     vehicle : {"quarter", "full"}
         The quarter car or the full car.
+    preset : str, optional
+        The preset whose gains this run uses over the league's params (:data:`TUNED_PRESETS`);
+        None: the params' own (hand-picked) gains.
     """
 
     controller: str
@@ -67,6 +111,7 @@ class Job:
     budget: str
     t_end: float
     vehicle: str = "quarter"  # or "full": the full car (suspensionlab.studies.compare.full)
+    preset: str | None = None  # the preset of tuned gains laid over the params (None: hand)
 
 
 #: the vehicles of the arena ("quarter" is the default)
@@ -87,7 +132,7 @@ def _names(value: Sequence[str] | str, what: str) -> list[str]:
 
 def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: int = 1,
          budgets: Sequence[str] | str = BUDGETS, t_end: float | None = None,
-         vehicle: str = "quarter") -> list[Job]:
+         vehicle: str = "quarter", gains: str = "hand") -> list[Job]:
     """Every run of a league, validated before any work: an unknown controller, a malformed
     road spec, a bad seed count or budget is refused with one line naming the culprit.
     ``vehicle="full"``: the full car's systems and road specs (``:wheels=``,
@@ -107,7 +152,12 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
         Final time, s, in (0, 600] (default: each road's own).
     vehicle : {"quarter", "full"}
         The quarter car or the full car.
+    gains : {"hand", "tuned"}
+        The controllers' gains: the params' own, or each controller's tuned preset for the
+        budget (:func:`tuned_preset`; the quarter car only: the full car keeps the params').
     """
+    if gains not in GAINS:
+        raise ValueError(f"gains must be one of {', '.join(GAINS)} (got {gains!r})")
     if vehicle not in VEHICLES:
         raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
     systems, parse = (SYSTEM_NAMES, parse_full_spec) if vehicle == "full" else (SYSTEMS,
@@ -139,8 +189,10 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
         for s in range(int(seeds) if sp.seeded and own is None else 1):
             for c in ctrls:
                 for b in bud:
+                    tuned = (tuned_preset(c, b) if gains == "tuned" and vehicle == "quarter"
+                             else None)
                     jobs.append(Job(c, sp.text if vehicle == "quarter" else text.strip(),
-                                    s if own is None else own, b, float(end), vehicle))
+                                    s if own is None else own, b, float(end), vehicle, tuned))
     if len(jobs) > 100_000:
         raise ValueError(f"the league has {len(jobs)} runs; at most 100000")
     return jobs
@@ -161,11 +213,13 @@ def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
 
         return run_full_job(job, params)
     prm = params or Params()
+    if job.preset is not None:  # the tuned gains over the league's plant
+        prm = prm.replace(**preset_gains(job.preset))
     # the budget owns the current limit: "ideal" is unlimited whatever params say
     prm = prm.replace(u_max_mA=rated_current_mA(prm) if job.budget == "rated" else None)
     row: dict[str, Any] = {"controller": job.controller, "road": job.road, "seed": job.seed,
                            "budget": job.budget, "t_end_s": job.t_end, "status": "ok",
-                           "detail": ""}
+                           "detail": "", "gains": job.preset or "hand"}
     road = parse_road_spec(job.road).build(job.seed)
     try:
         res = simulate(job.controller, road=road, t_end=job.t_end, params=prm, dt_out=1e-3)
@@ -183,7 +237,8 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
             roads: Sequence[str] | str = DEFAULT_ROADS, seeds: int = 1,
             budgets: Sequence[str] | str = BUDGETS, params: Params | dict | None = None,
             t_end: float | None = None, workers: int = 2, scheduler: str | None = None,
-            progress: Callable[[int, int], None] | None = None, vehicle: str = "quarter"):
+            progress: Callable[[int, int], None] | None = None, vehicle: str = "quarter",
+            gains: str = "hand"):
     """Run the arena and return one row per run as a pandas DataFrame.
 
     Parameters
@@ -210,6 +265,12 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         The full car: its systems (``skyhook_modal`` too), road specs with ``:wheels=``,
         :class:`~suspensionlab.vehicle.params.FullCarParams` (a quarter-car Params is every
         corner) and :func:`suspensionlab.vehicle.comfort.vehicle_scores`.
+    gains : {"hand", "tuned"}
+        ``"hand"``: every controller at the params' gains (the hand-picked defaults unless
+        ``params`` sets them); ``"tuned"``: each at the gains its tuning study shipped for the
+        budget (:data:`TUNED_PRESETS`, laid over ``params``), the hand-picked ones where it
+        has none. The ``gains`` column of the rows names the preset used. The command line's
+        default is ``"tuned"``.
 
     Returns
     -------
@@ -232,7 +293,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         prm = resolve_fullcar_params(params)
     else:
         prm = resolve_params(params)
-    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle)
+    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle, gains)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1 (got {workers!r})")
     rows: list[dict[str, Any] | None] = [None] * len(jobs)

@@ -21,13 +21,15 @@ from typing import Any
 import numpy as np
 
 from ...infra import outdir
+from ...infra.version import provenance, provenance_line
 from ...scoring.scores import SCORE_LABELS
 from .spec import RATIO_KEYS, TuneSpec
 
 #: Objective value of a trial that did not finish every run (a diverged loop, a parameter
 #: set refused): finite, so that Optuna's sorting and the SQLite storage handle it.
 PENALTY = 1e3
-OUTPUTS = ("trials.csv", "pareto.csv", "pareto.png", "summary.md", "summary.html")
+OUTPUTS = ("trials.csv", "pareto.csv", "pareto.png", "summary.md", "summary.html",
+           "provenance.json")
 
 
 def trials_frame(study, spec: TuneSpec):
@@ -102,7 +104,23 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def param_file_text(spec: TuneSpec, row: dict[str, Any]) -> str:
+def session_of(number: int, sessions: list[dict[str, Any]] | None) -> dict[str, Any] | None:
+    """The driver session (a record of :func:`suspensionlab.infra.version.provenance` with
+    ``trials_before``) that asked trial ``number``; None without sessions.
+
+    Parameters
+    ----------
+    number : int
+        The trial's number.
+    sessions : list of dict, optional
+        The study's sessions (:data:`suspensionlab.studies.tune.study.SESSIONS`), in order.
+    """
+    own = [s for s in sessions or [] if s.get("trials_before", 0) <= number]
+    return own[-1] if own else None
+
+
+def param_file_text(spec: TuneSpec, row: dict[str, Any],
+                    sessions: list[dict[str, Any]] | None = None) -> str:
     """A parameter file ``suspensionlab run --params`` reads, with its provenance.
 
     Parameters
@@ -111,6 +129,8 @@ def param_file_text(spec: TuneSpec, row: dict[str, Any]) -> str:
         The validated spec.
     row : dict
         A trial's row of :func:`trials_frame` (number, objectives, ``c_<name>``, parameters).
+    sessions : list of dict, optional
+        The study's driver sessions: the one that asked the trial is named.
     """
     lines = [f"# suspensionlab tune: study {spec.study.name!r}, seed {spec.study.seed}, "
              f"trial {int(row['number'])}",
@@ -121,6 +141,10 @@ def param_file_text(spec: TuneSpec, row: dict[str, Any]) -> str:
              f"# feasible: {bool(row['feasible'])}"]
     if spec.hardware:
         lines.append("# hardware: " + json.dumps(spec.hardware, sort_keys=True))
+    asked = session_of(int(row["number"]), sessions)
+    if asked:
+        lines.append("# trial asked by: " + provenance_line(asked))
+    lines.append("# file written by: " + provenance_line())
     lines += [f"{p} = {float(row[p])!r}" for p in spec.parameters]
     return "\n".join(lines) + "\n"
 
@@ -129,8 +153,10 @@ def _write_text(out: Path, name: str, text: str) -> None:
     outdir.atomic_write(out / name, lambda f: f.write(text))
 
 
-def write_outputs(df, spec: TuneSpec, out: Path) -> None:
-    """trials.csv, pareto.csv, pareto.png, summary.md/.html and params/ of the front.
+def write_outputs(df, spec: TuneSpec, out: Path,
+                  sessions: list[dict[str, Any]] | None = None) -> None:
+    """trials.csv, pareto.csv, pareto.png, summary.md/.html, provenance.json and params/ of
+    the front.
 
     Parameters
     ----------
@@ -140,21 +166,26 @@ def write_outputs(df, spec: TuneSpec, out: Path) -> None:
         The validated spec.
     out : Path
         The study's output folder.
+    sessions : list of dict, optional
+        The study's driver sessions (their provenance and the trials before each).
     """
     front = pareto(df, spec.objective_keys)
     names = written_outputs(front)
     outdir.check_free(out, names)
     outdir.record(out, names)
+    prov = provenance()
+    outdir.atomic_write(out / "provenance.json", lambda f: f.write(json.dumps(
+        {"written": prov, "sessions": sessions or []}, indent=1, sort_keys=True) + "\n"))
     outdir.atomic_write(out / "trials.csv", lambda f: df.to_csv(f, index=False))
     outdir.atomic_write(out / "pareto.csv", lambda f: front.to_csv(f, index=False))
     png = _figure(df, front, spec)
     outdir.atomic_write(out / "pareto.png", lambda f: f.write(png), binary=True)
-    md = summary_markdown(df, front, spec)
+    md = summary_markdown(df, front, spec, sessions, prov)
     _write_text(out, "summary.md", md)
     _write_text(out, "summary.html", _html(md, spec.study.name))
     for _, row in front.iterrows():
         _write_text(out, f"params/trial_{int(row.number)}.toml",
-                    param_file_text(spec, row.to_dict()))
+                    param_file_text(spec, row.to_dict(), sessions))
 
 
 def _figure(df, front, spec: TuneSpec) -> bytes:
@@ -291,8 +322,10 @@ def binding_constraints(df, spec: TuneSpec) -> list[dict[str, Any]]:
     return sorted(out, key=lambda r: (-r["violated"], r["constraint"]))
 
 
-def summary_markdown(df, front, spec: TuneSpec) -> str:
-    """The study's summary: the spec, counts, the Pareto table, the binding constraints.
+def summary_markdown(df, front, spec: TuneSpec, sessions: list[dict[str, Any]] | None = None,
+                     prov: dict[str, Any] | None = None) -> str:
+    """The study's summary: the spec, counts, the Pareto table, the binding constraints,
+    the provenance.
 
     Parameters
     ----------
@@ -302,6 +335,10 @@ def summary_markdown(df, front, spec: TuneSpec) -> str:
         Its Pareto front (:func:`pareto`).
     spec : TuneSpec
         The validated spec.
+    sessions : list of dict, optional
+        The study's driver sessions (their provenance and the trials before each).
+    prov : dict, optional
+        This summary's provenance (:func:`suspensionlab.infra.version.provenance`).
     """
     done = df[df.state == "COMPLETE"]
     n_feas = int(done.feasible.astype(bool).sum())
@@ -350,6 +387,22 @@ def summary_markdown(df, front, spec: TuneSpec) -> str:
     if len(failed):
         lines += ["", f"{len(failed)} trial(s) did not finish every run; first: trial "
                       f"{int(failed.iloc[0].number)}: {failed.iloc[0].reason}"]
+    lines += ["", "## Provenance", "", "Written by " + provenance_line(prov) + ".", ""]
+    for i, ses in enumerate(sessions or []):
+        last = (sessions[i + 1]["trials_before"] - 1 if i + 1 < len(sessions)
+                else len(df) - 1)
+        lines.append(f"- trials {ses.get('trials_before', 0)}-{last} asked by: "
+                     + provenance_line(ses))
+    codes = {(s.get("suspensionlab"), s.get("commit"), s.get("dirty"),
+              json.dumps(s.get("dependencies"), sort_keys=True)) for s in sessions or []}
+    if len(codes) > 1:
+        lines += ["", "**The sessions ran different code or libraries**: trials of different "
+                      "sessions may not be comparable, and the study is reproduced only "
+                      "session by session."]
+    lines += ["", "A resumed study asks exactly the trials an uninterrupted one would (each "
+                  "trial's draws are seeded by the study's seed and the trial's number), so "
+                  "with the same code and libraries the trials do not depend on where the "
+                  "study was interrupted (docs/tune.md)."]
     lines += ["", "## Spec", "", "```json",
               json.dumps(json.loads(spec.canonical()), indent=1, sort_keys=True), "```", ""]
     return "\n".join(lines)

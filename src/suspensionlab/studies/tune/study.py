@@ -52,6 +52,7 @@ from ...hardware import Hardware
 from ...infra import outdir
 from ...infra.checks import SpecError
 from ...infra.parallel import check_scheduler, connect, process_pool
+from ...infra.version import provenance
 from ...model.params import ParameterError, Params
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
@@ -59,8 +60,17 @@ from ...scoring.metrics import detect_limit_cycle
 from ...scoring.scores import scores
 from ...sim.results import SimulationError
 from ...sim.sampled import simulate_sampled
-from .pareto import (OUTPUTS, PENALTY, closest_trials, no_feasible_note, param_file_text, pareto,
-                     trials_frame, write_outputs, written_outputs)
+from .pareto import (
+    OUTPUTS,
+    PENALTY,
+    closest_trials,
+    no_feasible_note,
+    param_file_text,
+    pareto,
+    trials_frame,
+    write_outputs,
+    written_outputs,
+)
 from .spec import RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
 
 __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict", "evaluate",
@@ -68,6 +78,8 @@ __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict",
            "no_feasible_note", "written_outputs"]
 
 STUDY_DB = "study.db"
+#: the study's user attribute listing every driver session (provenance and trials before it)
+SESSIONS = "sessions"
 LOCK = "study.lock"
 
 
@@ -507,6 +519,10 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
     total = spec.study.trials
     with _study_lock(out):
         study = _open_study(spec, out)
+        # every driver session is recorded with its provenance: a resumed study may mix code
+        sessions = [*study.user_attrs.get(SESSIONS, []),
+                    {**provenance(), "trials_before": len(study.get_trials(deepcopy=False))}]
+        study.set_user_attr(SESSIONS, sessions)
         state = optuna.trial.TrialState
 
         def ask():
@@ -537,7 +553,7 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
                              f"{' '.join(str(exc).split())[:200]}); the finished trials are "
                              f"kept in {out}/{STUDY_DB}, rerun to resume") from exc
         df = trials_frame(study, spec)
-        write_outputs(df, spec, out)
+        write_outputs(df, spec, out, sessions)
     return df
 
 
@@ -561,6 +577,7 @@ def export(spec: TuneSpec | str | Path, out: str | Path, number: int) -> Path:
     with _study_lock(out):
         study = _open_study(spec, out, create=False)
         df = trials_frame(study, spec)
+        sessions = study.user_attrs.get(SESSIONS, [])
     rows = df[(df.number == number) & (df.state == "COMPLETE")]
     if rows.empty:
         have = df[df.state == "COMPLETE"].number
@@ -571,5 +588,6 @@ def export(spec: TuneSpec | str | Path, out: str | Path, number: int) -> Path:
     outdir.check_free(out, [name])
     outdir.record(out, [name])
     outdir.atomic_write(out / name,
-                        lambda f: f.write(param_file_text(spec, rows.iloc[0].to_dict())))
+                        lambda f: f.write(param_file_text(spec, rows.iloc[0].to_dict(),
+                                                          sessions)))
     return out / name
