@@ -590,7 +590,11 @@ def _document(runs, sweep, claims, claim_by_id, prm, paths, root: Path, quick: b
         f"suspensionlab {__version__} on the corrected model ([the model as implemented]"
         f"(#model), [errata](#errata)): {held} of {len(claims)} claims hold "
         f"([Claims](#claims)). {mode}".rstrip())
-    d.p("**Provenance.** " + provenance_line(prov) + " (metrics.json: `provenance`).")
+    d.p("**Provenance.** " + provenance_line(prov) + " (metrics.json: `provenance`). The "
+        "project documents this report cites as `docs/...` (the calibration's "
+        "`docs/calibration.json`, the sensitivity study's `docs/sensitivity.log`, the study "
+        "logs) are installed with the package, in `suspensionlab._docs` (`python -c \"import "
+        "importlib.resources as r; print(r.files('suspensionlab._docs'))\"`).")
     _reading_guide(d, prm)
     caps = _captions(runs, sweep, claim_by_id)
     d.h(2, "Figures", "figures")

@@ -315,25 +315,28 @@ def fig_transmissibility(runs: dict[str, Any], road: str):
 
 
 def _place_labels(ax, xs, ys, texts, colours) -> None:
-    """Names beside their points, nudged apart vertically (display coordinates) so that no
-    two overprint."""
+    """Names beside their points, each moved up (display coordinates) until its box overlaps
+    no label placed before it: two names never overprint, whatever the points."""
     fig = ax.figure
     fig.canvas.draw()
+    r = fig.canvas.get_renderer()
     tr = ax.transData
     pts = tr.transform(np.column_stack([xs, ys]))
-    order = np.argsort(pts[:, 1])
-    placed: list[tuple[float, float]] = []
-    h = 11.0  # px per label line at fontsize 7 and 110-150 dpi
-    for i in order:
+    placed = []
+    for i in np.argsort(pts[:, 1]):
         x, y = pts[i] + (6.0, 0.0)
-        while any(abs(y - py) < h and abs(x - px) < 90 for px, py in placed):
-            y += h
-        placed.append((x, y))
-        xd, yd = tr.inverted().transform((x, y))
-        ax.annotate(texts[i], (xs[i], ys[i]), xytext=(xd, yd), textcoords="data", fontsize=7,
-                    color=colours[i], va="center",
-                    arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6")
-                    if abs(y - pts[i][1]) > 2 else None)
+        t = ax.annotate(texts[i], (xs[i], ys[i]), xytext=tuple(tr.inverted().transform((x, y))),
+                        textcoords="data", fontsize=7, color=colours[i], va="center")
+        box = t.get_window_extent(r)
+        while any(box.overlaps(b) for b in placed):
+            y += box.height + 1.0
+            t.set_position(tuple(tr.inverted().transform((x, y))))
+            box = t.get_window_extent(r)
+        if abs(y - pts[i][1]) > 2:  # a leader line to a moved name
+            ax.plot([xs[i], tr.inverted().transform((x, y))[0]],
+                    [ys[i], tr.inverted().transform((x, y))[1]], color="0.7", lw=0.4,
+                    label="_leader")
+        placed.append(box)
 
 
 def fig_comfort_vs_holding(lg, rt=None):
