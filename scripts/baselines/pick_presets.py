@@ -86,6 +86,11 @@ def main() -> None:
                "commit": sessions[-1].get("commit") if sessions else None,
                "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d"),
                "sessions": sessions, "params": params,
+               **({"note": f"trials 0-{sessions[0]['trials_before'] - 1} were asked by a "
+                           "driver that recorded no sessions yet (the first run of the study, "
+                           "with the per-trial seeding of this branch); the sessions list the "
+                           "runs after it"}
+                  if sessions and sessions[0].get("trials_before", 0) > 0 else {}),
                "hardware": hw.model_dump() if hw is not None else None,
                "figures": [f"docs/img/baselines/pareto_{controller}_{budget}.png"]}
         toml.write_text("\n".join(lines) + "\n")

@@ -48,10 +48,13 @@ DEFAULT_SEEDS = 3
 #: shipped, scripts/baselines and docs/baselines.md; the hand-picked gains where a
 #: controller has none) or "hand" (the hand-picked defaults of Params: the paper's for the NAC)
 GAINS = ("tuned", "hand")
-#: (controller, budget) -> the preset of its tuned gains: each baseline was tuned for each
-#: budget; the NAC by the hardware study (docs/hardware.md), for the rated current only
+#: (controller, budget) -> the preset of its tuned gains: each baseline tuned for each
+#: budget (scripts/baselines); the NAC and the rated LQR by the hardware study
+#: (docs/hardware.md: the same loop, roads and constraints), the NAC for the rated current
+#: only (its preset serves both budgets)
 TUNED_PRESETS = {**{(c, b): f"{c}-{b}" for c in ("skyhook", "groundhook", "hybrid", "lqr", "hinf")
                     for b in BUDGETS},
+                 ("lqr", "rated"): "lqr-1kHz",
                  ("nac", "ideal"): "hardware-1kHz", ("nac", "rated"): "hardware-1kHz"}
 
 
