@@ -36,7 +36,7 @@ CLI = {
     "reproduce": {"--out", "--params", "--quick"},
     "sweep": {"--out", "--scheduler", "--workers"},
     "compare": {"--budgets", "--controllers", "--out", "--params", "--roads", "--scheduler",
-                "--seeds", "--vehicle", "--workers"},
+                "--seeds", "--vehicle", "--workers", "--gains"},
     "tune": {"--export", "--out", "--scheduler", "--workers"},
 }
 BUILT_IN = ("nac", "annc", "nac_noadapt", "nac_nolanding", "lk", "skyhook", "groundhook",
@@ -145,3 +145,30 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_issue20_league_provenance_and_tuned_names():
+    """Issue 20 items 5-11: provenance(), the league's verdict functions, compare(gains=),
+    the tuned presets and the tune summary helpers."""
+    from suspensionlab import presets
+    from suspensionlab.figures.style import controller_colour, controller_label
+    from suspensionlab.infra.version import provenance, provenance_line
+    from suspensionlab.studies.compare.league import league_document
+    from suspensionlab.studies.compare.run import GAINS, TUNED_PRESETS, tuned_preset
+    from suspensionlab.studies.compare.verdict import ratio_table, record_resolution, verdict
+    from suspensionlab.studies.tune.study import closest_trials, no_feasible_note
+
+    assert {"commit", "date", "python", "dependencies", "extras"} <= set(provenance())
+    assert provenance_line().startswith("suspensionlab ")
+    assert GAINS == ("tuned", "hand") and tuned_preset("skyhook", "rated") == "skyhook-rated"
+    assert {"skyhook-rated", "groundhook-rated", "hybrid-rated"} <= set(presets.names())
+    assert set(TUNED_PRESETS.values()) >= {"hardware-1kHz", "lqr-1kHz"}
+    df = compare(["passive", "skyhook"], ["case1"], budgets="rated", workers=1, gains="tuned",
+                 t_end=0.5)
+    rt = ratio_table(df)
+    assert "**Rated budget**" in verdict(rt) and "## Verdict" in league_document(
+        df, __import__("suspensionlab").studies.compare.league.league(df), rt, {})
+    assert record_resolution(60.0)["df_hz"] > 0
+    assert controller_colour("nac") and controller_label("lqr") == "LQR"
+    assert callable(closest_trials) and callable(no_feasible_note)
+

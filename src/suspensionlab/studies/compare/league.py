@@ -38,10 +38,14 @@ from ...sim.results import SimulationError
 from .run import preset_gains
 from .verdict import (
     BREACHES,
+    breach_columns,
     flags,
+    focus_roads,
+    pareto_names,
     ratio_markdown,
     ratio_table,
     record_resolution,
+    summary_rows,
     verdict,
     welch_segment,
 )
@@ -355,18 +359,16 @@ def fig_comfort_vs_holding(lg, rt=None):
     """
     import matplotlib.pyplot as plt
 
-    from .verdict import _focus, _pareto_names, summary_rows
-
     budgets = list(dict.fromkeys(lg.budget))
     fig, axes = plt.subplots(1, len(budgets), figsize=(6.2 * len(budgets), 5), squeeze=False)
     ratios = rt is not None and len(rt) > 0
-    roads, where = _focus(rt) if ratios else (list(dict.fromkeys(lg.road)), "")
+    roads, where = focus_roads(rt) if ratios else (list(dict.fromkeys(lg.road)), "")
     for ax, budget in zip(axes[0], budgets):
         if ratios:
             s = summary_rows(rt, roads, budget)
             x, y = s.tire_load_rms.to_numpy(float), s.aw_rms.to_numpy(float)
             names = list(s.controller)
-            front = _pareto_names(s)
+            front = pareto_names(s)
         else:
             sub = lg[lg.budget == budget].groupby("controller", sort=False)[
                 ["aw_rms", "tire_load_rms"]].mean()
@@ -621,8 +623,6 @@ def league(df, rating_mA: float | None = None):
     rating_mA : float, optional
         The valve's rated current, mA (default: that of the default parameters).
     """
-    from .verdict import breach_columns
-
     keys = ["controller", "road", "budget"]
     runs = breach_columns(df, rating_mA)
     g = runs.groupby(keys, sort=False)

@@ -223,7 +223,15 @@ def _num(v: float, fmt: str, breach: bool) -> str:
     return f"**{fmt.format(v)} !**" if breach else fmt.format(v)
 
 
-def _focus(rt) -> tuple[list[str], str]:
+def focus_roads(rt) -> tuple[list[str], str]:
+    """The roads the verdict speaks of: the ISO 8608 roads (comfort on random roads is what
+    Wk r.m.s. measures), else every road; with their description in words.
+
+    Parameters
+    ----------
+    rt : pandas.DataFrame
+        :func:`ratio_table`.
+    """
     iso = [r for r in dict.fromkeys(rt.road) if str(r).lower().startswith("iso")]
     if iso:
         return iso, "the ISO 8608 road" + ("s " if len(iso) > 1 else " ") + ", ".join(
@@ -283,7 +291,7 @@ def verdict(rt, rating_mA: float | None = None) -> str:
         return ("No verdict: the league has no passive runs to compare with (add `passive` "
                 "to --controllers).")
     rating = rated_current_mA(Params()) if rating_mA is None else float(rating_mA)
-    roads, where = _focus(rt)
+    roads, where = focus_roads(rt)
     parts = []
     for budget in dict.fromkeys(rt.budget):
         s = summary_rows(rt, roads, budget)
@@ -316,7 +324,7 @@ def verdict(rt, rating_mA: float | None = None) -> str:
                    "limits" if n.admissible else "breaches a limit")
             txt += (f". The NAC {pos}: {n.aw_rms:.2f} x passive comfort, {n.tire_load_rms:.2f}"
                     f" x tire load, {n.u_peak_mA_max:.3g} mA peak")
-        front = [c for c in _pareto_names(s) if c != "passive"]
+        front = [c for c in pareto_names(s) if c != "passive"]
         txt += (". Comfort against road holding, the Pareto set is "
                 + (", ".join(front) if front else "passive alone") + ".")
         bad = act[act.breaches != ""]
@@ -327,7 +335,15 @@ def verdict(rt, rating_mA: float | None = None) -> str:
     return " ".join(parts)
 
 
-def _pareto_names(s) -> list[str]:
+def pareto_names(s) -> list[str]:
+    """The admissible controllers of :func:`summary_rows` that no other admissible one beats
+    in both comfort and road holding.
+
+    Parameters
+    ----------
+    s : pandas.DataFrame
+        :func:`summary_rows`.
+    """
     adm = s[s.admissible]
     y = adm[["aw_rms", "tire_load_rms"]].to_numpy(float)
     keep = []
