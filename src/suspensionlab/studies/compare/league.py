@@ -629,8 +629,9 @@ def league(df, rating_mA: float | None = None):
     mean = g[list(SCORE_KEYS)].mean()
     std = g[list(SCORE_KEYS)].std(ddof=0).fillna(0.0)
     out = mean.join(std.add_suffix("_sd"))
-    worst = g[["travel_use", "pl_peak_ratio", "u_peak_mA", "liftoff_time_s"]].max()
-    out = out.join(worst.add_suffix("_max"))
+    flagged = [k for k in ("travel_use", "pl_peak_ratio", "u_peak_mA", "liftoff_time_s")
+               if k in runs]  # the full car scores its corners under other names
+    out = out.join(g[flagged].max().add_suffix("_max"))
     out = out.join(g[[f"breach_{b}" for b in BREACHES]].any())
     out["runs"] = g.size()
     out["finished"] = g["status"].apply(lambda s: int((s == "ok").sum()))
