@@ -525,9 +525,15 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
         study.set_user_attr(SESSIONS, sessions)
         state = optuna.trial.TrialState
 
-        def ask():
+        def drawn(trial) -> tuple[Any, dict[str, float]]:
+            # the trial's own sampler for every draw (relative at ask, independent at
+            # suggest): a batch's later ask must not reseed an earlier trial's suggestions
+            study.sampler = _sampler(spec, trial.number)
+            return trial, _ask_params(trial, spec)
+
+        def ask() -> tuple[Any, dict[str, float]]:
             study.sampler = _sampler(spec, len(study.get_trials(deepcopy=False)))
-            return study.ask()
+            return drawn(study.ask())
         try:
             with _Evaluator(spec, workers, scheduler) as ev:
                 while True:
@@ -538,13 +544,13 @@ def run(spec: TuneSpec | str | Path, out: str | Path, workers: int = 2,
                     # a killed run's trials first, under their own numbers and alone: a
                     # new trial is asked only once every earlier one is told, as in an
                     # uninterrupted run
-                    batch = [optuna.trial.Trial(study, t._trial_id) for t in trials
+                    pairs = [drawn(optuna.trial.Trial(study, t._trial_id)) for t in trials
                              if t.state == state.RUNNING][:workers]
-                    if not batch:
-                        batch = [ask() for _ in range(max(min(workers, total - n_done), 0))]
-                    if not batch:
+                    if not pairs:
+                        pairs = [ask() for _ in range(max(min(workers, total - n_done), 0))]
+                    if not pairs:
                         break
-                    jobs = [_ask_params(t, spec) for t in batch]
+                    batch, jobs = [t for t, _ in pairs], [p for _, p in pairs]
                     for t, res in zip(batch, _evaluate_batch(ev, jobs, trials, spec)):
                         _tell(study, t, res, spec.objective_keys)
         except Exception as exc:  # noqa: BLE001 - a crashed worker (BrokenProcessPool), a
