@@ -54,6 +54,7 @@ from ...hardware import Hardware
 from ...infra import outdir
 from ...infra.checks import SpecError
 from ...infra.parallel import check_reachable, check_workers, connect, pool_size, process_pool
+from ...infra.version import provenance
 from ...model.params import ParameterError, Params
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
@@ -61,13 +62,26 @@ from ...scoring.metrics import detect_limit_cycle
 from ...scoring.scores import scores
 from ...sim.results import SimulationError
 from ...sim.sampled import simulate_sampled
-from .pareto import OUTPUTS, PENALTY, param_file_text, pareto, trials_frame, write_outputs
+from .pareto import (
+    OUTPUTS,
+    PENALTY,
+    closest_trials,
+    no_feasible_note,
+    param_file_text,
+    pareto,
+    trials_frame,
+    write_outputs,
+    written_outputs,
+)
 from .spec import RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
 
 __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict", "evaluate",
-           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY", "disk_full"]
+           "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY", "disk_full",
+           "closest_trials", "no_feasible_note", "written_outputs"]
 
 STUDY_DB = "study.db"
+#: the study's user attribute listing every driver session (provenance and trials before it)
+SESSIONS = "sessions"
 LOCK = "study.lock"
 
 
@@ -268,15 +282,17 @@ def _constraints_func(trial) -> list[float]:
     return [float(v) for v in c.values()] or [1.0]
 
 
-def _sampler(spec: TuneSpec, n_existing: int):
+def _sampler(spec: TuneSpec, number: int):
     import optuna
 
     old = {} if hasattr(optuna.trial.Trial, "set_constraint") else {
         "constraints_func": _constraints_func}
 
-    # a resumed study must not replay the random draws of its first run: the seed moves on
-    # with the number of trials already in the study (still reproducible)
-    seed = (spec.study.seed * 1_000_003 + n_existing) % 2**32
+    # one sampler per trial, seeded by the trial's number: trial n's draws depend only on the
+    # seed, n and the trials told before it, so a resumed study asks exactly what an
+    # uninterrupted one would have (Optuna's samplers keep their state in the study storage,
+    # apart from the random stream that this reseeding replaces)
+    seed = (spec.study.seed * 1_000_003 + number) % 2**32
     if spec.study.sampler == "tpe":
         return optuna.samplers.TPESampler(seed=seed, **old)
     return optuna.samplers.NSGAIISampler(population_size=spec.study.population or 50,
@@ -547,8 +563,21 @@ def _run_into(spec: TuneSpec, out: Path, workers: int, scheduler: str | None,
     total = spec.study.trials
     with _study_lock(out):
         study = _open_study(spec, out)
-        study.sampler = _sampler(spec, len(study.trials))
+        # every driver session is recorded with its provenance: a resumed study may mix code
+        sessions = [*study.user_attrs.get(SESSIONS, []),
+                    {**provenance(), "trials_before": len(study.get_trials(deepcopy=False))}]
+        study.set_user_attr(SESSIONS, sessions)
         state = optuna.trial.TrialState
+
+        def drawn(trial) -> tuple[Any, dict[str, float]]:
+            # the trial's own sampler for every draw (relative at ask, independent at
+            # suggest): a batch's later ask must not reseed an earlier trial's suggestions
+            study.sampler = _sampler(spec, trial.number)
+            return trial, _ask_params(trial, spec)
+
+        def ask() -> tuple[Any, dict[str, float]]:
+            study.sampler = _sampler(spec, len(study.get_trials(deepcopy=False)))
+            return drawn(study.ask())
         try:
             with _Evaluator(spec, workers, scheduler) as ev:
                 while True:
@@ -556,14 +585,16 @@ def _run_into(spec: TuneSpec, out: Path, workers: int, scheduler: str | None,
                     n_done = sum(t.state == state.COMPLETE for t in trials)
                     if progress:
                         progress(n_done, total)
-                    # a killed run's trials first, under their own numbers
-                    batch = [optuna.trial.Trial(study, t._trial_id) for t in trials
+                    # a killed run's trials first, under their own numbers and alone: a
+                    # new trial is asked only once every earlier one is told, as in an
+                    # uninterrupted run
+                    pairs = [drawn(optuna.trial.Trial(study, t._trial_id)) for t in trials
                              if t.state == state.RUNNING][:workers]
-                    n_new = min(workers - len(batch), total - n_done - len(batch))
-                    batch += [study.ask() for _ in range(max(n_new, 0))]
-                    if not batch:
+                    if not pairs:
+                        pairs = [ask() for _ in range(max(min(workers, total - n_done), 0))]
+                    if not pairs:
                         break
-                    jobs = [_ask_params(t, spec) for t in batch]
+                    batch, jobs = [t for t, _ in pairs], [p for _, p in pairs]
                     for t, res in zip(batch, _evaluate_batch(ev, jobs, trials, spec)):
                         _tell(study, t, res, spec.objective_keys)
         except Exception as exc:  # noqa: BLE001 - a crashed worker (BrokenProcessPool), a
@@ -576,7 +607,7 @@ def _run_into(spec: TuneSpec, out: Path, workers: int, scheduler: str | None,
                              f"{' '.join(str(exc).split())[:200]}); the finished trials are "
                              f"kept in {out}/{STUDY_DB}, rerun to resume") from exc
         df = trials_frame(study, spec)
-        write_outputs(df, spec, out)
+        write_outputs(df, spec, out, sessions)
     return df
 
 
@@ -604,6 +635,7 @@ def _export_from(spec: TuneSpec, out: Path, number: int) -> Path:
     with _study_lock(out):
         study = _open_study(spec, out, create=False)
         df = trials_frame(study, spec)
+        sessions = study.user_attrs.get(SESSIONS, [])
     rows = df[(df.number == number) & (df.state == "COMPLETE")]
     if rows.empty:
         have = df[df.state == "COMPLETE"].number
@@ -614,5 +646,6 @@ def _export_from(spec: TuneSpec, out: Path, number: int) -> Path:
     outdir.check_free(out, [name])
     outdir.record(out, [name])
     outdir.atomic_write(out / name,
-                        lambda f: f.write(param_file_text(spec, rows.iloc[0].to_dict())))
+                        lambda f: f.write(param_file_text(spec, rows.iloc[0].to_dict(),
+                                                          sessions)))
     return out / name
