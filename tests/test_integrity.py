@@ -239,6 +239,8 @@ def test_ctrl_c_is_one_line_and_exit_130_and_a_fresh_out_is_removed(tmp_path, mo
     r = invoke(*command, "--out", out)
     assert r.exit_code == 130, r.output
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    # reproduce says what it is doing when no terminal is attached: those lines are progress
+    lines = [ln for ln in lines if not ln.startswith("reproduce: ")]
     assert len(lines) == 1 and lines[0].startswith("interrupted:"), r.output
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
