@@ -45,6 +45,8 @@ from ..studies.compare.run import compare as run_compare
 from ..studies.compare.run import plan
 from ..studies.sweep import SweepFailed, run_sweep
 from ..studies.tune import study as tn
+from .lab import missing_extra as lab_missing_extra
+from .lab import serve as serve_lab
 from .report import write_report
 
 # typer's ClickException (typer vendors click in recent releases, so found by name)
@@ -594,6 +596,26 @@ def tune(spec: Path = typer.Argument(..., metavar="SPEC", help="tuning spec (TOM
     console.print(t)
     _say(f"wrote {out}/trials.csv, pareto.csv, pareto.png, summary.md, summary.html and "
          "params/")
+
+
+@app.command()
+def lab(host: str = typer.Option("127.0.0.1", "--host",
+                                 help="address to listen on (default: this machine only; "
+                                      "the lab has no authentication)"),
+        port: int = typer.Option(0, "--port", help="port (0: a free one; the address is "
+                                                   "printed)"),
+        open_: bool = typer.Option(False, "--open", help="open the page in the browser")
+        ) -> None:
+    """Serve the lab, the whole loop in a browser (docs/lab.md), until Ctrl-C."""
+    msg = lab_missing_extra()
+    if msg is not None:
+        _fail(msg)
+    if not 0 <= port <= 65535:
+        _fail(f"--port must be from 0 to 65535 (got {port})")
+    try:
+        serve_lab(host, port, open_, say=_say, warn=lambda m: _say(m, err=True))
+    except OSError as exc:
+        _fail(f"--host/--port: cannot listen on {host}:{port} ({exc.strerror or exc})")
 
 
 def main() -> None:  # pragma: no cover
