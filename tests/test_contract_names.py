@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import math
 import warnings
+from urllib.parse import parse_qs
 
 import numpy as np
 import pytest
@@ -18,6 +19,8 @@ from typer.testing import CliRunner
 
 import suspensionlab
 from suspensionlab import Params, compare, controllers, road, simulate, simulate_batch
+from suspensionlab.apps import lab
+from suspensionlab.apps.lab.core import from_query, to_query
 from suspensionlab.apps.cli import app
 from suspensionlab.scoring import comfort
 from suspensionlab.scoring.scores import SCORE_KEYS
@@ -38,7 +41,12 @@ CLI = {
     "compare": {"--budgets", "--controllers", "--out", "--params", "--roads", "--scheduler",
                 "--seeds", "--vehicle", "--workers"},
     "tune": {"--export", "--out", "--scheduler", "--workers"},
+    "lab": {"--host", "--port", "--open"},
 }
+#: the lab's URL query keys (issue 18, docs/lab.md)
+LAB_QUERY_KEYS = ("vehicle", "road", "ctrl", "params", "set", "budget", "t_end", "hw",
+                  "hw_rate", "hw_delay", "hw_umax", "hw_noise", "corner", "view", "league_ctrl",
+                  "league_roads", "league_budgets")
 BUILT_IN = ("nac", "annc", "nac_noadapt", "nac_nolanding", "lk", "skyhook", "groundhook",
             "hybrid", "lqr", "hinf")
 
@@ -145,3 +153,12 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_lab_url_query_keys():
+    assert set(LAB_QUERY_KEYS) <= set(lab.QUERY_KEYS)
+    fields = {**lab.DEFAULTS, "road": "iso:C@20:len=30", "ctrl": "passive,skyhook",
+              "budget": "rated", "t_end": "1.5"}
+    assert from_query(parse_qs(to_query(fields))) == fields
+    setup, errors = lab.validate(fields)
+    assert errors == {} and setup.t_end == 1.5 and setup.controllers == ("passive", "skyhook")

@@ -384,11 +384,11 @@ class LabPage:
         self.runs = dict(zip(setup.controllers, done))
         failed = {c: r[2] for c, r in self.runs.items() if r[2] != "ok"}
         msg = "; ".join(f"{c}: {m}" for c, m in failed.items())
+        self._draw()
         self.status.object = (f'<span class="lab-state" data-state="done" '
                               f'data-road="{html.escape(setup.road_key)}">'
                               f"{len(self.runs) - len(failed)} run(s) done"
                               f"{html.escape('; failed: ' + msg) if msg else ''}</span>")
-        self._draw()
 
     # ------------------------------------------------------------------ drawing
     def _ok_runs(self) -> dict[str, Any]:
