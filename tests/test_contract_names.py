@@ -20,8 +20,8 @@ from typer.testing import CliRunner
 import suspensionlab
 from suspensionlab import Params, compare, controllers, road, simulate, simulate_batch
 from suspensionlab.apps import lab
-from suspensionlab.apps.lab.core import from_query, to_query
 from suspensionlab.apps.cli import app
+from suspensionlab.apps.lab.core import from_query, to_query
 from suspensionlab.scoring import comfort
 from suspensionlab.scoring.scores import SCORE_KEYS
 

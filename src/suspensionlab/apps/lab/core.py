@@ -33,7 +33,7 @@ from ...model.params import ParameterError, Params, format_validation_error, mak
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
 from ...road.profile import Road, from_csv
-from ...scoring.scores import SCORE_KEYS, SCORE_UNITS, scores
+from ...scoring.scores import SCORE_KEYS, scores
 from ...sim.results import SimulationError
 from ...sim.sampled import simulate_sampled
 from ...sim.systems import SYSTEMS
