@@ -64,6 +64,7 @@ class LabPage:
         self.f = core.from_query(query)
         self.upload: tuple[str, Any] | None = None
         self.upload_name = ""
+        self.upload_error = ""
         self.setup: core.Setup | None = None
         self.runs: dict[str, tuple[Any, Any, str]] = {}
         self.job: core.LeagueJob | None = None
@@ -349,15 +350,19 @@ class LabPage:
         self.upload_name = self.csv.filename or "road.csv"
         try:
             self.upload = core.road_from_upload(self.upload_name, data)
-            err.object = ""
+            self.upload_error = err.object = ""
             self.spec.value = core.CSV_ROAD
         except ValueError as exc:
             self.upload = None
-            err.object = f'<span data-field="road">{html.escape(one_line(str(exc)))}</span>'
+            self.upload_error = one_line(str(exc))
+            err.object = (f'<span data-field="road" style="color:#b00020">'
+                          f"{html.escape(self.upload_error)}</span>")
 
     # ------------------------------------------------------------------ running
     def _check(self) -> core.Setup | None:
         setup, errors = core.validate(self.fields(), self.upload)
+        if self.spec.value == core.CSV_ROAD and self.upload_error:
+            errors["road"] = self.upload_error  # the file's own message, not "upload one"
         for key, pane in self._errors.items():
             msg = errors.get(key, "")
             pane.object = (f'<span data-field="{key}" style="color:#b00020">'
@@ -432,6 +437,7 @@ class LabPage:
                               + "</table></div>")
 
     def _draw_series(self, runs: dict[str, Any]) -> None:
+        from bokeh.layouts import gridplot
         from bokeh.models import Span
         from bokeh.plotting import figure
 
@@ -473,8 +479,11 @@ class LabPage:
             fig.legend.location = "top_right"
             fig.legend.click_policy = "hide"
             fig.legend.label_text_font_size = "8pt"
-            figs.append(self.pn.pane.Bokeh(fig, sizing_mode="stretch_width"))
-        self.series.objects = figs
+            figs.append(fig)
+        # one Bokeh document root for all the panels: far cheaper to send than one pane each
+        grid = gridplot([[f] for f in figs], sizing_mode="stretch_width", merge_tools=True)
+        self.series.objects = [self.pn.pane.Bokeh(grid, sizing_mode="stretch_width")] \
+            if figs else []
 
     def _draw_psd(self, runs: dict[str, Any]) -> None:
         from bokeh.plotting import figure
@@ -632,24 +641,31 @@ class LabPage:
         for budget in list(dict.fromkeys(lg.budget)):
             sub = lg[lg.budget == budget].reset_index(drop=True)
             keys = (("aw_rms", "comfort"), ("tire_load_rms", "road holding"),
-                    ("st_peak", "travel"), ("hydraulic_power_W", "energy (W)"))
+                    ("st_peak", "travel"), ("hydraulic_power_W", "energy"))
             ctrls = list(dict.fromkeys(sub.controller))
-            factors, vals = [], []
-            for key, label in keys:
-                rel = (sub[key].to_numpy() if key == "hydraulic_power_W"
-                       else relative_to_passive(sub, key))
-                for c in ctrls:
-                    m = rel[(sub.controller == c).to_numpy()]
-                    factors.append((label, c))
-                    vals.append(float(np.nanmean(m)) if np.isfinite(m).any() else 0.0)
-            src = ColumnDataSource({"x": factors, "v": vals,
-                                    "c": [_COLORS[ctrls.index(c) % len(_COLORS)]
-                                          for _, c in factors]})
-            fig = figure(x_range=FactorRange(*factors), height=280, sizing_mode="stretch_width",
-                         title=f"budget {budget}: mean over the roads, relative to passive "
-                               "(energy in W)", tools="save,reset")
-            fig.vbar(x="x", top="v", width=0.8, source=src, color="c")
-            fig.xaxis.major_label_orientation = 1.2
+            for group in (keys[:3], keys[3:]):
+                factors, vals = [], []
+                for key, label in group:
+                    rel = (sub[key].to_numpy() if key == "hydraulic_power_W"
+                           else relative_to_passive(sub, key))
+                    for c in ctrls:
+                        m = rel[(sub.controller == c).to_numpy()]
+                        factors.append((label, c))
+                        vals.append(float(np.nanmean(m)) if np.isfinite(m).any() else 0.0)
+                src = ColumnDataSource({"x": factors, "v": vals,
+                                        "c": [_COLORS[ctrls.index(c) % len(_COLORS)]
+                                              for _, c in factors]})
+                energy = group[0][0] == "hydraulic_power_W"
+                fig = figure(x_range=FactorRange(*factors), height=260,
+                             sizing_mode="stretch_width" if not energy else "fixed",
+                             width=420, tools="save,reset",
+                             title=(f"budget {budget}: supply power (W), mean over the roads"
+                                    if energy else f"budget {budget}: mean over the roads, "
+                                    "relative to passive (1 = passive; lower is better)"))
+                fig.vbar(x="x", top="v", width=0.8, source=src, color="c")
+                fig.xaxis.major_label_orientation = 1.2
+                views.append(pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+                             if not energy else pn.pane.Bokeh(fig))
             sc = figure(height=280, width=420, title=f"comfort against road holding ({budget})",
                         x_axis_label="Wk r.m.s. / passive", y_axis_label="tire load / passive")
             for c in ctrls:
@@ -658,7 +674,7 @@ class LabPage:
                            np.nanmean(relative_to_passive(sub, "tire_load_rms")[m]), size=10,
                            color=_COLORS[ctrls.index(c) % len(_COLORS)], legend_label=c)
             sc.legend.label_text_font_size = "8pt"
-            views += [pn.pane.Bokeh(fig, sizing_mode="stretch_width"), pn.pane.Bokeh(sc)]
+            views.append(pn.pane.Bokeh(sc))
         cols = ["controller", "road", "budget", "aw_rms", "tire_load_rms", "st_peak",
                 "u_rms_mA", "hydraulic_power_W", "finished", "runs"]
         views.append(pn.pane.DataFrame(lg[[c for c in cols if c in lg]], index=False,
