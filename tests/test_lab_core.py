@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from urllib.parse import parse_qs
 
 import pytest
@@ -14,6 +15,7 @@ from suspensionlab.apps import cli
 from suspensionlab.apps.lab import core, server
 from suspensionlab.model.valve import rated_current_mA
 from suspensionlab.scoring.scores import scores
+from suspensionlab.sim.sampled import simulate_sampled
 
 
 def test_every_field_is_checked_by_the_library_with_its_one_line_message():
@@ -125,3 +127,18 @@ def test_only_loopback_is_local():
     assert server.is_local("127.0.0.1") and server.is_local("::1")
     assert server.is_local("localhost")
     assert not server.is_local("0.0.0.0") and not server.is_local("192.168.1.4")
+
+
+def test_the_hardware_loop_and_the_full_car_run_through_the_library():
+    cache = core.RunCache()
+    setup, err = core.validate({"road": "case1", "t_end": "0.3", "hw": "on", "hw_rate": "2000",
+                                "hw_delay": "1", "hw_umax": "5"})
+    assert err == {} and setup.hardware.rate_hz == 2000 and setup.hardware.delay_samples == 1
+    res, sc, status = cache.get(setup, "skyhook")
+    ref = simulate_sampled("skyhook", road=road.case(1), t_end=0.3, dt_out=1e-3,
+                           hardware=setup.hardware)
+    assert status == "ok" and sc["aw_rms"] == scores(ref)["aw_rms"]
+    assert "hw" in core.validate({"vehicle": "full", "hw": "on"})[1]
+    full, err = core.validate({"vehicle": "full", "road": "case1", "t_end": "0.3"})
+    res, sc, status = cache.get(full, "skyhook_modal")
+    assert status == "ok" and "ST_fl" in res.columns and math.isfinite(sc["aw_rms"])
