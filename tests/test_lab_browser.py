@@ -202,16 +202,13 @@ def test_a_shared_url_reproduces_the_run(browser, server):
 
 
 def test_two_sessions_at_once_do_not_mix(browser, server):
-    a, _ = _page(browser, f"{server}?road=case1&ctrl=skyhook")
-    b, _ = _page(browser, f"{server}?road=case3&ctrl=skyhook")
-    _wait_done(a, "case1")
-    _wait_done(b, "case3")
-    a.locator(".lab-run button").click()  # and once more, both at the same time
-    b.locator(".lab-run button").click()
+    # both links run on load, at the same time in the one server, on different roads
+    a, _ = _page(browser, f"{server}?road=case1&ctrl=skyhook&t_end=1.5")
+    b, _ = _page(browser, f"{server}?road=case3&ctrl=skyhook&t_end=1.5")
     _wait_done(a, "case1")
     _wait_done(b, "case3")
     for page, spec in ((a, "case1"), (b, "case3")):
-        ref = _library("skyhook", spec)
+        ref = _library("skyhook", spec, 1.5)
         assert _score(page, "skyhook", "aw_rms") == pytest.approx(ref["aw_rms"], abs=1e-12)
         assert _score(page, "skyhook", "st_peak") == pytest.approx(ref["st_peak"], abs=1e-12)
     assert _score(a, "skyhook", "aw_rms") != _score(b, "skyhook", "aw_rms")

@@ -51,6 +51,8 @@ def test_a_preset_is_the_base_of_the_overrides():
     assert setup.params == presets.load("hardware-1kHz").replace(ms=300.0, u_max_mA=None)
     _, err = core.validate({"params": "nope"})
     assert "nope" in err["params"]
+    _, err = core.validate({"params": str(presets.path("paper"))})  # never a server file
+    assert "unknown preset" in err["params"]
 
 
 def test_an_upload_is_read_by_from_csv_and_names_no_server_path(tmp_path):

@@ -240,10 +240,11 @@ def validate(fields: Mapping[str, str], upload: tuple[str, Road] | None = None
     except ValueError as exc:
         err["ctrl"] = _message(exc)
     try:
-        base = Params() if f["params"] in ("", "default") else presets.resolve(f["params"])
+        # a preset name only: a path would read a file of the server's
         if f["params"] not in ("", "default") and f["params"] not in presets.names():
             raise ParameterError(f"params: unknown preset {f['params']!r}; choose from "
                                  f"default, {', '.join(presets.names())}")
+        base = Params() if f["params"] in ("", "default") else presets.load(f["params"])
         try:
             prm = make_params(split_overrides(f["set"]), base=base)
         except (ValueError, ValidationError) as exc:
