@@ -436,39 +436,50 @@ class LabPage:
                               f"<tr><th>controller</th>{head}</tr>" + "".join(rows)
                               + "</table></div>")
 
+    def _series_lines(self, key: str, i: int, c: str, res: Any) -> list[tuple]:
+        """(label, t, y, dash) of each line of panel ``key`` for run ``c``."""
+        corner, prm, t = self.corner.value, self.setup.params, res.t
+        if key == "travel":
+            out = [(f"{c} xs", t, 100 * _sig(res, "xs", corner), "solid"),
+                   (f"{c} xu", t, 100 * _sig(res, "xu", corner), "dashed")]
+            if i == 0:
+                out.append(("road xr", t, 100 * _sig(res, "xr", corner), "dotted"))
+            return out
+        y = {"st": lambda: 100 * _sig(res, "ST", corner),
+             "contact": lambda: _sig(res, "F_contact", corner) / prm.W,
+             "current": lambda: _sig(res, "u", corner),
+             "pressure": lambda: _sig(res, "PL", corner) / prm.Ps}[key]()
+        return [(c, t, y, "solid")]
+
     def _draw_series(self, runs: dict[str, Any]) -> None:
         from bokeh.layouts import gridplot
-        from bokeh.models import Span
+        from bokeh.models import ColumnDataSource, Span
         from bokeh.plotting import figure
 
-        corner = self.corner.value
-        figs = []
+        sig = (tuple(runs), tuple(self.plots.value), self.setup.vehicle)
+        old = getattr(self, "_series", None)
+        if old is not None and old[0] == sig and self.series.objects:
+            # the same panels and runs: send new data only (far cheaper than new plots)
+            sources, x_range = old[1], old[2]
+            for key in self.plots.value:
+                for i, (c, (res, _, _)) in enumerate(runs.items()):
+                    for label, t, y, _ in self._series_lines(key, i, c, res):
+                        sources[key, label].data = {"t": t, "y": y}
+            x_range.start, x_range.end = 0.0, float(self.setup.t_end)
+            return
+        figs, sources = [], {}
         x_range = None
+        prm = self.setup.params
         for key in self.plots.value:
             fig = figure(height=180, sizing_mode="stretch_width", title=_PLOT_TITLES[key],
                          tools="xpan,xwheel_zoom,box_zoom,reset,save",
                          x_range=x_range if x_range is not None else (0, self.setup.t_end))
             x_range = fig.x_range
             for i, (c, (res, _, _)) in enumerate(runs.items()):
-                col = _COLORS[i % len(_COLORS)]
-                t = res.t
-                prm = self.setup.params
-                if key == "travel":
-                    fig.line(t, 100 * _sig(res, "xs", corner), color=col, legend_label=f"{c} xs")
-                    fig.line(t, 100 * _sig(res, "xu", corner), color=col, line_dash="dashed",
-                             legend_label=f"{c} xu")
-                    if i == 0:
-                        fig.line(t, 100 * _sig(res, "xr", corner), color="#888",
-                                 legend_label="road xr")
-                elif key == "st":
-                    fig.line(t, 100 * _sig(res, "ST", corner), color=col, legend_label=c)
-                elif key == "contact":
-                    fig.line(t, _sig(res, "F_contact", corner) / prm.W, color=col,
-                             legend_label=c)
-                elif key == "current":
-                    fig.line(t, _sig(res, "u", corner), color=col, legend_label=c)
-                else:
-                    fig.line(t, _sig(res, "PL", corner) / prm.Ps, color=col, legend_label=c)
+                for label, t, y, dash in self._series_lines(key, i, c, res):
+                    src = sources[key, label] = ColumnDataSource({"t": t, "y": y})
+                    fig.line("t", "y", source=src, line_dash=dash, legend_label=label,
+                             color="#888" if label == "road xr" else _COLORS[i % len(_COLORS)])
             if key == "st":  # the paper's travel limits (eq. 8)
                 for lim in (prm.ST_C, prm.ST_E):
                     fig.add_layout(Span(location=100 * lim, dimension="width",
@@ -480,6 +491,7 @@ class LabPage:
             fig.legend.click_policy = "hide"
             fig.legend.label_text_font_size = "8pt"
             figs.append(fig)
+        self._series = (sig, sources, x_range)
         # one Bokeh document root for all the panels: far cheaper to send than one pane each
         grid = gridplot([[f] for f in figs], sizing_mode="stretch_width", merge_tools=True)
         self.series.objects = [self.pn.pane.Bokeh(grid, sizing_mode="stretch_width")] \
