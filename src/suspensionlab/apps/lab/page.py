@@ -61,6 +61,7 @@ class LabPage:
         import panel as pn
 
         self.pn = pn
+        self._doc = pn.state.curdoc  # the session's document (built in its context)
         self.f = core.from_query(query)
         self.upload: tuple[str, Any] | None = None
         self.upload_name = ""
@@ -389,11 +390,24 @@ class LabPage:
         self.runs = dict(zip(setup.controllers, done))
         failed = {c: r[2] for c, r in self.runs.items() if r[2] != "ok"}
         msg = "; ".join(f"{c}: {m}" for c, m in failed.items())
-        self._draw()
-        self.status.object = (f'<span class="lab-state" data-state="done" '
-                              f'data-road="{html.escape(setup.road_key)}">'
-                              f"{len(self.runs) - len(failed)} run(s) done"
-                              f"{html.escape('; failed: ' + msg) if msg else ''}</span>")
+
+        def finish() -> None:
+            self._draw()
+            self.status.object = (f'<span class="lab-state" data-state="done" '
+                                  f'data-road="{html.escape(setup.road_key)}">'
+                                  f"{len(self.runs) - len(failed)} run(s) done"
+                                  f"{html.escape('; failed: ' + msg) if msg else ''}</span>")
+
+        self._locked(finish)
+
+    def _locked(self, fn: Any) -> None:
+        """Run ``fn`` holding the session's document lock: after an ``await`` the callback
+        no longer has it, and the plots' data sources are Bokeh models changed directly."""
+        doc = self._doc
+        if doc is not None and doc.session_context is not None:
+            doc.add_next_tick_callback(fn)
+        else:  # no server session (a test in-process): nothing to lock
+            fn()
 
     # ------------------------------------------------------------------ drawing
     def _ok_runs(self) -> dict[str, Any]:
