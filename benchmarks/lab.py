@@ -125,9 +125,11 @@ def main() -> None:
                     page.screenshot(path=str(a.screenshots / "lab_league.png"))
             if a.screenshots:
                 page.locator(".lab-tabs .bk-tab", has_text="Paper").click()
-                page.wait_for_timeout(800)
+                page.locator(".lab-paper-case1").wait_for(timeout=LONG)
+                page.wait_for_timeout(1500)
                 page.screenshot(path=str(a.screenshots / "lab_paper.png"))
                 page.locator(".lab-tabs .bk-tab", has_text="Run").click()
+                page.wait_for_timeout(1500)
                 page.locator(".lab-road-kind select").select_option("csv")
                 bad = Path(tmp) / "measured road.csv"
                 bad.write_text("t,xr\n0,0\n0.5,abc\n")
@@ -136,6 +138,7 @@ def main() -> None:
                 page.locator(".lab-t-end input").fill("-1")
                 page.locator(".lab-run button").click()
                 page.locator('.lab-state[data-state="invalid"]').wait_for(timeout=LONG)
+                page.wait_for_timeout(1500)
                 page.screenshot(path=str(a.screenshots / "lab_bad_input.png"),
                                 clip={"x": 0, "y": 0, "width": 1400, "height": 900})
             b.close()

@@ -176,7 +176,7 @@ class LabPage:
                                  pn.Row(self.lg_run, self.lg_cancel), self.lg_error,
                                  self.lg_progress, self.lg_status, self.lg_views,
                                  sizing_mode="stretch_width")),
-            ("Paper", self._paper_view()), dynamic=True, css_classes=["lab-tabs"])
+            ("Paper", self._paper_view()), dynamic=False, css_classes=["lab-tabs"])
         self.tabs.active = core.VIEWS.index(f["view"]) if f["view"] in core.VIEWS else 0
         self.sidebar = pn.Column(
             self.vehicle, self._errors["vehicle"], self.road_kind, self.case_n,
