@@ -90,10 +90,11 @@ def main() -> None:
             t0 = time.perf_counter()
             page.goto(url)
             page.locator(".lab-run button").wait_for(timeout=LONG)
-            print(f"first page load: {time.perf_counter() - t0:.2f} s")
+            t_load = time.perf_counter() - t0
+            print(f"first page load: {t_load:.2f} s")
             t = run_and_wait(page, "case2")
             print(f"first run, passive + NAC on Case 2 (compiles unless cached): {t:.2f} s; "
-                  f"cold start to first plot: {t_start + t:.2f} s")
+                  f"cold start, command to first plot: {t_start + t_load + t:.2f} s")
             set_road(page, "case1")
             print(f"once compiled, Case 1 (3 s), press Run to plots: "
                   f"{run_and_wait(page, 'case1'):.2f} s")
