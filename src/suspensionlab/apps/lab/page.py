@@ -61,7 +61,6 @@ class LabPage:
         import panel as pn
 
         self.pn = pn
-        self._doc = pn.state.curdoc  # the session's document (built in its context)
         self.f = core.from_query(query)
         self.upload: tuple[str, Any] | None = None
         self.upload_name = ""
@@ -398,16 +397,7 @@ class LabPage:
                                   f"{len(self.runs) - len(failed)} run(s) done"
                                   f"{html.escape('; failed: ' + msg) if msg else ''}</span>")
 
-        self._locked(finish)
-
-    def _locked(self, fn: Any) -> None:
-        """Run ``fn`` holding the session's document lock: after an ``await`` the callback
-        no longer has it, and the plots' data sources are Bokeh models changed directly."""
-        doc = self._doc
-        if doc is not None and doc.session_context is not None:
-            doc.add_next_tick_callback(fn)
-        else:  # no server session (a test in-process): nothing to lock
-            fn()
+        finish()  # new plots, through Panel's panes (no Bokeh model changed directly)
 
     # ------------------------------------------------------------------ drawing
     def _ok_runs(self) -> dict[str, Any]:
@@ -470,17 +460,6 @@ class LabPage:
         from bokeh.models import ColumnDataSource, Span
         from bokeh.plotting import figure
 
-        sig = (tuple(runs), tuple(self.plots.value), self.setup.vehicle)
-        old = getattr(self, "_series", None)
-        if old is not None and old[0] == sig and self.series.objects:
-            # the same panels and runs: send new data only (far cheaper than new plots)
-            sources, x_range = old[1], old[2]
-            for key in self.plots.value:
-                for i, (c, (res, _, _)) in enumerate(runs.items()):
-                    for label, t, y, _ in self._series_lines(key, i, c, res):
-                        sources[key, label].data = {"t": t, "y": y}
-            x_range.start, x_range.end = 0.0, float(self.setup.t_end)
-            return
         figs, sources = [], {}
         x_range = None
         prm = self.setup.params
@@ -505,7 +484,6 @@ class LabPage:
             fig.legend.click_policy = "hide"
             fig.legend.label_text_font_size = "8pt"
             figs.append(fig)
-        self._series = (sig, sources, x_range)
         # one Bokeh document root for all the panels: far cheaper to send than one pane each
         grid = gridplot([[f] for f in figs], sizing_mode="stretch_width", merge_tools=True)
         self.series.objects = [self.pn.pane.Bokeh(grid, sizing_mode="stretch_width")] \
