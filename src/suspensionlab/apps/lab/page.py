@@ -456,7 +456,6 @@ class LabPage:
         return [(c, t, y, "solid")]
 
     def _draw_series(self, runs: dict[str, Any]) -> None:
-        from bokeh.layouts import gridplot
         from bokeh.models import ColumnDataSource, Span
         from bokeh.plotting import figure
 
@@ -484,10 +483,8 @@ class LabPage:
             fig.legend.click_policy = "hide"
             fig.legend.label_text_font_size = "8pt"
             figs.append(fig)
-        # one Bokeh document root for all the panels: far cheaper to send than one pane each
-        grid = gridplot([[f] for f in figs], sizing_mode="stretch_width", merge_tools=True)
-        self.series.objects = [self.pn.pane.Bokeh(grid, sizing_mode="stretch_width")] \
-            if figs else []
+        # one pane per panel: a gridplot inside the tabs collapses when a tab is switched back
+        self.series.objects = [self.pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in figs]
 
     def _draw_psd(self, runs: dict[str, Any]) -> None:
         from bokeh.plotting import figure
