@@ -3,7 +3,7 @@
 The hardware vector ``hw`` (:func:`pack_hardware`) holds, in order: the per-sample noise
 s.d. of (ST, as, au, PL), the ADC step and half-range of each of those four channels (step 0:
 no quantisation), the DAC step (mA; 0: none), the current limit (mA), the estimator (0 ideal,
-1 Kalman) and the delay (samples). The Kalman arrays come from
+1 Kalman), the delay (samples) and the delay predictor (0 off, 1 on). The Kalman arrays come from
 :func:`suspensionlab.hardware.estimator.design` packed in one vector ``kf``.
 """
 
@@ -19,7 +19,8 @@ from .estimator import N_EST, N_MEAS_KF
 from .options import ADC_RANGES, Hardware
 
 H_SIGMA, H_Q, H_RANGE, H_DAC, H_UMAX, H_KALMAN, H_DELAY = 0, 4, 8, 12, 13, 14, 15
-N_HW = 16
+H_PRED = 16  # 1: predict the estimate over the delay (hardware.predictor)
+N_HW = 17
 # offsets in the packed Kalman vector
 K_AD = 0
 K_BD = K_AD + N_EST * N_EST
@@ -53,6 +54,7 @@ def pack_hardware(hw: Hardware, sigmas: tuple[float, float, float, float]) -> np
         v[H_DAC] = 2.0 * hw.u_max_mA / 2.0 ** hw.dac_bits
     v[H_KALMAN] = 1.0 if hw.estimator == "kalman" else 0.0
     v[H_DELAY] = hw.delay_samples
+    v[H_PRED] = 1.0 if hw.predictor else 0.0
     return v
 
 

@@ -34,6 +34,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    StrictBool,
     StrictFloat,
     StrictInt,
     field_validator,
@@ -107,6 +108,11 @@ class Hardware(BaseModel):
         noise and ADC do not apply). "kalman": it sees the sensors, through a steady-state
         Kalman filter for xs, vs, xu, vu, xr, vr and the valve model for Av
         (:mod:`suspensionlab.hardware.estimator`).
+    predictor : bool
+        Compensate the computation delay (:mod:`suspensionlab.hardware.predictor`): the
+        estimate is predicted ``delay_samples`` ahead on the design plant (eqs. 1-10) with the
+        currents already sent, so the law acts on the state the valve will meet (needs a
+        delay of at least one sample; default False).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -122,6 +128,7 @@ class Hardware(BaseModel):
     dac_bits: Annotated[StrictInt | None, Field(None, ge=4, le=32,
                                                 description="current DAC resolution (bits)")]
     estimator: Literal["ideal", "kalman"] = "ideal"
+    predictor: StrictBool = False
 
     @field_validator("noise", mode="before")
     @classmethod
@@ -146,6 +153,9 @@ class Hardware(BaseModel):
                              "estimator does not read: give estimator='kalman', or drop them")
         if self.dac_bits is not None and self.u_max_mA is None:
             raise ValueError("dac_bits needs u_max_mA: the current DAC spans +-u_max_mA")
+        if self.predictor and self.delay_samples == 0:
+            raise ValueError("predictor compensates the computation delay: it needs "
+                             "delay_samples >= 1 (got 0)")
         return self
 
     @classmethod
@@ -196,7 +206,8 @@ class Hardware(BaseModel):
         return (f"{self.rate_hz:g} Hz, delay {self.delay_samples}, current {lim}, "
                 f"noise {'on' if self.noise else 'off'}, ADC "
                 f"{self.adc_bits or '-'} bit, DAC {self.dac_bits or '-'} bit, "
-                f"{self.estimator} estimator")
+                f"{self.estimator} estimator" + (", delay predictor" if self.predictor
+                                                 else ""))
 
 
 #: The names :meth:`Hardware.profile` takes.

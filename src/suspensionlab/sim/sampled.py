@@ -40,6 +40,7 @@ from ..hardware.ecu import (
     H_DAC,
     H_DELAY,
     H_KALMAN,
+    H_PRED,
     H_SIGMA,
     H_UMAX,
     estimate,
@@ -50,6 +51,7 @@ from ..hardware.ecu import (
     valve_model,
 )
 from ..hardware.estimator import N_EST
+from ..hardware.predictor import predict_state
 from ..infra.checks import check_real
 from ..model.gains import running
 from ..model.layout import U_EXT, pack
@@ -169,7 +171,7 @@ PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
 def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
-                      xlim, xclim, P, hw, kf, seed, n_sig, n_work):
+                      xlim, xclim, P, hw, kf, seed, n_sig, n_work, p_pred):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
@@ -177,7 +179,9 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     ``every`` samples and at the end, or, with ``sub`` > 1 (then every = 1), ``sub`` times
     per sample (between samples the controller's view is held); returns (states, outputs,
     applied u per sample,
-    commanded u per sample, status, samples done, t, plant state, plant steps)."""
+    commanded u per sample, status, samples done, t, plant state, plant steps). With the
+    delay predictor on, the estimate is predicted over the delay on the design plant
+    ``p_pred`` before the law reads it."""
     n_xc = xc.shape[0]
     n_rec = (n // every) * sub + 1
     rec = np.empty((n_rec, N_PLANT + n_xc))
@@ -214,6 +218,8 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         plant_rhs(x, u_app, f_dt, p_plant, dx)
         read_sensors(x, dx, hw, m)
         f_act = estimate(x, xr, vr, m, z, av_hat, hw, kf, p_ctrl, y)
+        if hw[H_PRED] > 0.5:
+            predict_state(y, buf, k, d, ts, p_pred)
         for i in range(8):
             yc[i] = y[i] if MEASURED[i] > 0.5 else np.nan
         recording = k % every == 0 or k == n
@@ -448,7 +454,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
                      params: Params | dict | None = None, filtered: bool | None = None,
                      rtol: float = 1e-7, dt_out: float | None = None, *,
                      rate_hz=_UNSET, delay_samples=_UNSET, u_max_mA=_UNSET, noise=_UNSET,
-                     adc_bits=_UNSET, dac_bits=_UNSET, estimator=_UNSET,
+                     adc_bits=_UNSET, dac_bits=_UNSET, estimator=_UNSET, predictor=_UNSET,
                      hardware: Hardware | str | Mapping | None = None, seed: int = 0,
                      plant_params: Params | dict | None = None) -> Result:
     """The plant under a controller closed the way an ECU would (docs/hardware.md).
@@ -485,7 +491,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         (default: the largest multiple up to 1 ms; below 1 kHz, the fraction just under
         1 ms, so that ISO 2631 weighting, which needs 800 Hz, works on every rate). Between
         samples the plant moves and the controller's view is held.
-    rate_hz, delay_samples, u_max_mA, noise, adc_bits, dac_bits, estimator
+    rate_hz, delay_samples, u_max_mA, noise, adc_bits, dac_bits, estimator, predictor
         The hardware options (:class:`suspensionlab.hardware.Hardware`, whose defaults are
         the ideal loop: 100 kHz, no delay, no limit, no noise, no quantisation, true state).
         Each one given overrides ``hardware``.
@@ -550,7 +556,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     try:
         hw = resolve_hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
                        u_max_mA=u_max_mA, noise=noise, adc_bits=adc_bits, dac_bits=dac_bits,
-                       estimator=estimator)
+                       estimator=estimator, predictor=predictor)
     except ValidationError as exc:
         kind = TypeError if exc.errors()[0]["type"].endswith("_type") else ValueError
         raise kind("simulate_sampled: " + _first_error(exc)) from None
@@ -613,7 +619,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period, rtol,
         np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
-        len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
+        len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work),
+        pack(design.replace(u_max_mA=limit) if limit != design.u_max_mA else design))
     if status != OK:
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
                               float(tf), dict(zip(sysm.state_names[:N_PLANT],

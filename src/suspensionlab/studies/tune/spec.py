@@ -42,6 +42,17 @@
     liftoff = true             # no time in the air on roads.no_liftoff
     limit_cycle = true         # metrics.detect_limit_cycle on the valve current
 
+    [uncertainty]              # optional: score each trial on uncertain true plants too
+    roads = ["case1", "case2", "case3", "case4"]   # what each corner runs (default: all)
+    objectives = "nominal"     # or "worst" / "mean" over the plants that run objective roads
+    [[uncertainty.corners]]    # one true plant: factors on the trial's nominal values
+    name = "stiff-light"
+    Ku = "max"                 # a factor, or "min" / "max": Ku_min / Ku_max
+    beta_e = 1.2
+    Ps = 1.1
+    ms = 0.85
+    friction = 0.0             # x Fc0, Fs0 and sigma_f (eq. 5)
+
 Every value is checked before any work starts (the size of the work too: at most
 :data:`MAX_SIMULATED_S` simulated seconds and :data:`MAX_SAMPLES` controller samples); an
 error is one line naming the key
@@ -88,6 +99,8 @@ RATIO_KEYS = ("aw_rms", "vdv", "mtvv", "crest_factor", "rms_accel", "tire_load_r
 CONSTRAINTS = ("current", "pl", "travel", "liftoff", "limit_cycle")
 #: The roads on which the paper claims zero liftoff (Cases 1, 3 and 4).
 LIFTOFF_CASES = ("case1", "case3", "case4")
+#: The fields of the true plant a corner of ``[uncertainty]`` changes (as the robustness study).
+PLANT_FIELDS = ("ms", "Ku", "beta_e", "Ps", "Fc0", "Fs0", "sigma_f")
 #: The only Params field a spec may not tune: the valve current limit is [hardware] u_max_mA.
 NOT_TUNABLE = ("u_max_mA",)
 
@@ -201,6 +214,73 @@ class ConstraintsSection(_Strict):
     limit_cycle: bool = True
 
 
+class Corner(_Strict):
+    """One ``[[uncertainty.corners]]`` table: a true plant the trial's design also runs on.
+
+    Each value scales the trial's own (nominal) value, as the ranges of
+    :mod:`suspensionlab.studies.robustness` do (ms x [0.85, 1.15], Ku on [Ku_min, Ku_max],
+    beta_e x [0.8, 1.2], Ps x [0.9, 1.1], friction x [0, 3]); a factor outside them is allowed
+    (a wider study), a plant that is not a valid :class:`Params` is refused.
+
+    Parameters
+    ----------
+    name : str
+        The plant's name in the runs and the reasons (letters, digits, ``._-``; not
+        "nominal").
+    ms : float
+        Factor on the body mass (> 0).
+    Ku : float or {"min", "max"}
+        Factor on the valve gain (> 0), or ``"min"`` / ``"max"``: ``Ku_min`` / ``Ku_max``.
+    beta_e : float
+        Factor on the bulk modulus (> 0).
+    Ps : float
+        Factor on the supply pressure (> 0).
+    friction : float
+        Factor on the three friction terms ``Fc0``, ``Fs0``, ``sigma_f`` of eq. 5 (>= 0).
+    """
+    name: str = Field(min_length=1, max_length=40, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+    ms: float = Field(1.0, gt=0, le=10)
+    Ku: float | Literal["min", "max"] = 1.0
+    beta_e: float = Field(1.0, gt=0, le=10)
+    Ps: float = Field(1.0, gt=0, le=10)
+    friction: float = Field(1.0, ge=0, le=100)
+
+    def plant(self, prm: Params) -> Params:
+        """The true plant of this corner around the nominal ``prm``.
+
+        Parameters
+        ----------
+        prm : Params
+            The trial's parameters (the design, and the nominal plant).
+        """
+        ku = (prm.Ku_min if self.Ku == "min" else prm.Ku_max if self.Ku == "max"
+              else prm.Ku * self.Ku)
+        k = self.friction
+        return prm.replace(ms=prm.ms * self.ms, Ku=ku, beta_e=prm.beta_e * self.beta_e,
+                           Ps=prm.Ps * self.Ps, Fc0=prm.Fc0 * k, Fs0=prm.Fs0 * k,
+                           sigma_f=prm.sigma_f * k)
+
+
+class UncertaintySection(_Strict):
+    """The ``[uncertainty]`` table: the trial's design run on true plants besides the nominal.
+
+    Parameters
+    ----------
+    corners : list of Corner
+        The true plants (1 to 64), each run on ``roads`` with the trial's design
+        (``simulate_sampled(params=design, plant_params=corner)``).
+    roads : list of str, optional
+        The roads every corner runs (default: every road of ``[roads]``).
+    objectives : {"nominal", "worst", "mean"}
+        The objectives: the nominal plant's; or the worst (largest) or the mean over the
+        nominal plant and the corners that run every objective road. Constraints are always
+        taken over every plant.
+    """
+    corners: list[Corner] = Field(min_length=1, max_length=64)
+    roads: list[str] | None = None
+    objectives: Literal["nominal", "worst", "mean"] = "nominal"
+
+
 class TuneSpec(_Strict):
     """A validated tuning spec (module docstring); build it with :func:`load_spec`.
 
@@ -219,6 +299,8 @@ class TuneSpec(_Strict):
         The ``[objectives]`` table.
     constraints : ConstraintsSection
         The ``[constraints]`` table.
+    uncertainty : UncertaintySection, optional
+        The ``[uncertainty]`` table: true plants the design also runs on (default: none).
     """
 
     study: StudySection
@@ -227,6 +309,7 @@ class TuneSpec(_Strict):
     hardware: dict[str, Any] = Field(default_factory=dict)
     objectives: ObjectivesSection = Field(default_factory=ObjectivesSection)
     constraints: ConstraintsSection = Field(default_factory=ConstraintsSection)
+    uncertainty: UncertaintySection | None = None
 
     # --- derived (filled by check_spec; not part of the spec's identity) -----------------
     @property
@@ -273,6 +356,28 @@ class TuneSpec(_Strict):
             seeds = self.roads.seeds if sp.seeded and not sp.seed_given else self.roads.seeds[:1]
             out += [(r, s) for s in seeds]
         return out
+
+    def plant_runs(self) -> list[tuple[str | None, str, int]]:
+        """Every (corner name or None for the nominal plant, road, seed) a trial runs: the
+        nominal plant on :meth:`runs`, then each corner on the ``[uncertainty]`` roads."""
+        out: list[tuple[str | None, str, int]] = [(None, r, s) for r, s in self.runs()]
+        u = self.uncertainty
+        if u is not None:
+            roads = set(u.roads if u.roads is not None else self.roads.specs)
+            for c in u.corners:
+                out += [(c.name, r, s) for r, s in self.runs() if r in roads]
+        return out
+
+    def corner(self, name: str) -> Corner:
+        """The corner called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``[[uncertainty.corners]]``.
+        """
+        assert self.uncertainty is not None
+        return next(c for c in self.uncertainty.corners if c.name == name)
 
     def canonical(self) -> str:
         """The spec as canonical JSON."""
@@ -399,6 +504,42 @@ def _check_objectives(spec: TuneSpec) -> None:
         raise SpecError(f"objectives.keys: a score repeats ({keys})")
 
 
+def _check_uncertainty(spec: TuneSpec) -> None:
+    u = spec.uncertainty
+    if u is None:
+        return
+    seen = set()
+    for i, c in enumerate(u.corners):
+        where = f"uncertainty.corners[{i}]"
+        if c.name in seen or c.name == "nominal":
+            raise SpecError(f"{where}.name: {c.name!r} " + (
+                "is the name of the nominal plant" if c.name == "nominal" else "given twice"))
+        seen.add(c.name)
+        if not isinstance(c.Ku, str) and not 0 < c.Ku <= 10:
+            raise SpecError(f"{where}.Ku: a factor must be in (0, 10], or 'min' / 'max' "
+                            f"(got {c.Ku!r})")
+        try:
+            c.plant(Params())
+        except ParameterError as exc:
+            raise SpecError(f"{where}: not a valid plant ({exc})") from None
+    if u.roads is not None:
+        if not u.roads:
+            raise SpecError("uncertainty.roads: give at least one road (or leave it out: "
+                            "every road)")
+        for i, r in enumerate(u.roads):
+            if r not in spec.roads.specs:
+                raise SpecError(f"uncertainty.roads[{i}]: {r!r} is not one of roads.specs "
+                                f"({', '.join(spec.roads.specs)})")
+        if len(set(u.roads)) != len(u.roads):
+            raise SpecError(f"uncertainty.roads: a road repeats ({u.roads})")
+    if u.objectives != "nominal":
+        roads = set(u.roads if u.roads is not None else spec.roads.specs)
+        if not set(spec.objective_roads) <= roads:
+            raise SpecError(f"uncertainty.objectives: {u.objectives!r} needs the corners to "
+                            f"run every objective road ({', '.join(spec.objective_roads)}); "
+                            "add them to uncertainty.roads or use 'nominal'")
+
+
 def _check_study(spec: TuneSpec) -> None:
 
     s = spec.study
@@ -411,7 +552,7 @@ def _check_study(spec: TuneSpec) -> None:
 
 
 def _check_size(spec: TuneSpec, rate_hz: float) -> None:
-    per_trial = sum(spec.t_end(r) for r, _ in spec.runs())
+    per_trial = sum(spec.t_end(r) for _, r, _ in spec.plant_runs())
     total = per_trial * spec.study.trials
     if total > MAX_SIMULATED_S:
         raise SpecError(f"study.trials: {spec.study.trials} trials x {per_trial:g} simulated s "
@@ -436,6 +577,7 @@ def check_spec(spec: TuneSpec) -> None:
     _check_parameters(spec)
     _check_roads(spec)
     _check_objectives(spec)
+    _check_uncertainty(spec)
     hw = hardware_for(spec, Params())  # the [hardware] table, built as the run will build it
     _check_size(spec, float(hw.rate_hz))
 

@@ -60,7 +60,7 @@ from ...scoring.scores import scores
 from ...sim.results import SimulationError
 from ...sim.sampled import simulate_sampled
 from .pareto import OUTPUTS, PENALTY, param_file_text, pareto, trials_frame, write_outputs
-from .spec import RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
+from .spec import PLANT_FIELDS, RATIO_KEYS, TuneSpec, hardware_for, load_spec, spec_from_dict
 
 __all__ = ["SpecError", "TuneFailed", "TuneSpec", "load_spec", "spec_from_dict", "evaluate",
            "run", "pareto", "export", "trials_frame", "hardware_for", "PENALTY"]
@@ -103,14 +103,16 @@ def _road(text: str, seed: int):
     return _ROADS[key]
 
 
-def passive_scores(road: str, seed: int, t_end: float) -> dict[str, float]:
+def passive_scores(road: str, seed: int, t_end: float,
+                   plant: Params | None = None) -> dict[str, float]:
     """The passive suspension's scores on a road (the reference of the ratio objectives;
-    the untuned vehicle, :class:`Params` defaults), cached in this process."""
-    key = (road, seed, t_end)
+    the untuned vehicle, :class:`Params` defaults, or the passive car of a true ``plant``
+    of ``[uncertainty]``), cached in this process."""
+    key = (road, seed, t_end, None if plant is None else plant.model_dump_json())
     if key not in _PASSIVE:
 
         _PASSIVE[key] = scores(simulate("passive", road=_road(road, seed), t_end=t_end,
-                                        dt_out=1e-3))
+                                        dt_out=1e-3, params=plant))
     return _PASSIVE[key]
 
 
@@ -198,27 +200,37 @@ def evaluate(spec: TuneSpec, params: dict[str, float]) -> dict[str, Any]:
         hw = hardware_for(spec, prm)
     except (ParameterError, SpecError) as exc:
         prm, hw, reason = None, None, f"parameters refused: {exc}"
-    for road, seed in spec.runs():
+    for corner, road, seed in spec.plant_runs():
         row: dict[str, Any] = {"road": road, "seed": seed, "status": "ok", "detail": ""}
+        if corner is not None:
+            row["plant"] = corner
         if prm is None or reason:
             row.update(status="skipped", detail="an earlier run failed")
             runs.append(row)
             continue
         t_end = spec.t_end(road)
+        plant = None
         try:
+            if corner is not None:  # the design stays the trial's; the true plant moves
+                plant = spec.corner(corner).plant(prm)
             with warnings.catch_warnings():  # a limit cycle is a constraint here, not news
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = simulate_sampled(spec.study.controller, road=_road(road, seed),
-                                       params=prm, t_end=t_end, hardware=hw, seed=seed)
+                                       params=prm, t_end=t_end, hardware=hw, seed=seed,
+                                       plant_params=plant)
             row.update(run_record(res))
         except SimulationError as exc:
             row.update(status="diverged", detail=" ".join(str(exc).split())[:300])
         except (ValueError, TypeError) as exc:
             row.update(status="refused", detail=" ".join(str(exc).split())[:300])
         if row["status"] != "ok":
-            reason = f"{road} (seed {seed}) {row['status']}: {row['detail']}"
+            on = "" if corner is None else f" on plant {corner}"
+            reason = f"{road} (seed {seed}){on} {row['status']}: {row['detail']}"
         else:
-            base = passive_scores(road, seed, t_end)
+            # the corner's own passive car: a lighter body is a different reference
+            base = passive_scores(road, seed, t_end, None if plant is None else
+                                  Params().replace(**{f: getattr(plant, f)
+                                                      for f in PLANT_FIELDS}))
             for k in keys:
                 row[f"{k}_passive"] = base[k]
         runs.append(row)
@@ -228,20 +240,27 @@ def evaluate(spec: TuneSpec, params: dict[str, float]) -> dict[str, Any]:
         constraints = constraint_values(spec, runs, current_limit_mA(spec, prm))
     objectives = {}
     obj_roads = set(spec.objective_roads)
+    how = "nominal" if spec.uncertainty is None else spec.uncertainty.objectives
+    scored = [None] + ([] if how == "nominal" else
+                       [c.name for c in spec.uncertainty.corners])
     for k in keys:
-        vals = []
-        for r in runs:
-            if r["road"] not in obj_roads:
-                continue
-            if r["status"] != "ok":
-                vals = []
-                break
-            if k in RATIO_KEYS:
-                ref = r[f"{k}_passive"]
-                vals.append(r[k] / ref if ref > 0 else math.inf)
-            else:
-                vals.append(r[k])
-        v = float(np.mean(vals)) if vals else math.nan
+        per_plant = []
+        for name in scored:
+            vals = []
+            for r in runs:
+                if r["road"] not in obj_roads or r.get("plant") != name:
+                    continue
+                if r["status"] != "ok":
+                    vals = [math.nan]
+                    break
+                if k in RATIO_KEYS:
+                    ref = r[f"{k}_passive"]
+                    vals.append(r[k] / ref if ref > 0 else math.inf)
+                else:
+                    vals.append(r[k])
+            per_plant.append(float(np.mean(vals)) if vals else math.nan)
+        v = (float(np.max(per_plant)) if how == "worst" else float(np.mean(per_plant))) \
+            if per_plant else math.nan
         objectives[k] = v if math.isfinite(v) and not reason else PENALTY
     feasible = not reason and all(v <= 0 for v in constraints.values())
     return {"objectives": objectives, "constraints": constraints, "feasible": feasible,
