@@ -59,6 +59,7 @@ from .fullcar import (
     modal_sky_signals,
     modal_sky_u,
 )
+from .modal import MODAL_NAC, modal_nac_signals, modal_nac_u
 from .params import CORNERS, FullCarParams, resolve_fullcar_params
 from .result import CORNER_COLUMNS, FullCarResult
 from .road4 import Road4, in_phase
@@ -238,6 +239,23 @@ def _modal_sky() -> FullCarSystem:
         lambda prm: np.zeros(0), lambda prm: np.zeros(0), 4, 0, n_wk, "skyhook", None)
 
 
+def _modal_nac() -> FullCarSystem:
+    ctrl = get_controller("nac")
+    law = ctrl.law
+    rhs, outputs, n_wk = compiled_pair(MODAL_NAC, corner_u=modal_nac_u,
+                                       corner_signals=modal_nac_signals,
+                                       mask=law.mask, nc=len(ctrl.state_names),
+                                       n_sig=len(ctrl.signal_names), n_work=law.n_work)
+    return FullCarSystem(
+        MODAL_NAC, "warp-free NAC: the corners' targets split into heave, pitch and roll "
+        "(vehicle/modal.py), the NAC at every corner",
+        BODY_STATES + corner_names(("xu", "vu", "PL", "Av")) + corner_names(ctrl.state_names),
+        BODY_OUTPUTS + corner_names(CORNER_OUTPUTS + ctrl.signal_names),
+        _compiled(f"fullcar_{MODAL_NAC}", rhs, outputs),
+        lambda prm, c=ctrl: c.parameter_vector(effective_params(c, prm)), ctrl.initial_state,
+        ctrl.state_scale, 4, len(ctrl.state_names), n_wk, "nac", ctrl)
+
+
 _COMPILED: dict[tuple[str, Any], Compiled] = {}
 
 
@@ -254,7 +272,7 @@ class _Names(Sequence[str]):
     """The full-car systems' names, read from the controller registry at each access."""
 
     def _names(self) -> tuple[str, ...]:
-        return ("passive", *controller_names(), MODAL_SKY)
+        return ("passive", *controller_names(), MODAL_SKY, MODAL_NAC)
 
     def __getitem__(self, i):
         return self._names()[i]
@@ -289,9 +307,10 @@ def get_full_system(name: str) -> FullCarSystem:
     if key not in SYSTEM_NAMES:
         raise ValueError(f"unknown full-car system {name!r}; choose one of "
                          f"{', '.join(SYSTEM_NAMES)}")
-    if key in ("passive", MODAL_SKY):
+    if key in ("passive", MODAL_SKY, MODAL_NAC):
         if key not in _SYSTEMS:
-            _SYSTEMS[key] = _passive() if key == "passive" else _modal_sky()
+            _SYSTEMS[key] = {"passive": _passive, MODAL_SKY: _modal_sky,
+                             MODAL_NAC: _modal_nac}[key]()
         return _SYSTEMS[key]
     ctrl = get_controller(key)
     if ctrl not in _SYSTEMS:  # keyed by the controller: one registered again is rebuilt
