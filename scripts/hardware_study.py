@@ -65,8 +65,8 @@ def choose(df: pd.DataFrame) -> tuple[pd.Series, str]:
 
 
 def pick(args) -> None:
-    from suspensionlab.hardware import Hardware
-    from suspensionlab.studies.tune.spec import load_spec
+    from suspensionlab.model.params import Params
+    from suspensionlab.studies.tune.spec import hardware_for, load_spec
 
     study = Path(args.study)
     spec = load_spec(args.spec)
@@ -95,7 +95,7 @@ def pick(args) -> None:
             "commit": _commit(),
             "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d"),
             "params": params,
-            "hardware": Hardware.ecu(1000.0).model_dump(),
+            "hardware": hardware_for(spec, Params()).model_dump(),
             "figures": ["docs/img/hardware_pareto_" + study.name + ".png"]}
     (PRESETS / f"{args.preset}.json").write_text(json.dumps(prov, indent=1) + "\n")
     img = ROOT / prov["figures"][0]

@@ -265,7 +265,8 @@ def run(case: int | None = typer.Option(None, "--case",
             "check is at rest only; 2e-5 runs Cases 1-4)"),
         hardware: str | None = typer.Option(
             None, "--hardware", help="close the loop the way an ECU would (docs/hardware.md):"
-            " ideal, ecu-500Hz, ecu-1kHz or ecu-2kHz"),
+            " ideal, ecu-500Hz, ecu-1kHz or ecu-2kHz (each also with -predictor: the delay"
+            " predictor, docs/robust.md)"),
         seed: int | None = typer.Option(None, "--seed",
                                         help="sensor-noise seed (with --hardware; default 0)"),
         ) -> None:

@@ -183,7 +183,7 @@ class Hardware(BaseModel):
     @classmethod
     def profile(cls, name: str, params=None) -> Hardware:
         """A named profile: "ideal" (the defaults) or "ecu-500Hz", "ecu-1kHz", "ecu-2kHz"
-        (:meth:`ecu` at that rate).
+        (:meth:`ecu` at that rate), each also with the delay predictor ("ecu-1kHz-predictor").
 
         Parameters
         ----------
@@ -194,11 +194,14 @@ class Hardware(BaseModel):
         """
         if not isinstance(name, str):
             raise TypeError(f"hardware profile must be a name (got {type(name).__name__})")
-        key = {k.lower(): k for k in (*_PROFILE_RATES, "ideal")}.get(name.strip().lower())
+        key = {k.lower(): k for k in PROFILES}.get(name.strip().lower())
         if key is None:
             raise ValueError(f"unknown hardware profile {name!r}; choose one of "
                              f"{', '.join(PROFILES)}")
-        return cls() if key == "ideal" else cls.ecu(_PROFILE_RATES[key], params)
+        if key == "ideal":
+            return cls()
+        base = key.removesuffix("-predictor")
+        return cls.ecu(_PROFILE_RATES[base], params, predictor=base != key)
 
     def describe(self) -> str:
         """One line: rate, delay, limit, noise, resolution, estimator."""
@@ -210,5 +213,6 @@ class Hardware(BaseModel):
                                                  else ""))
 
 
-#: The names :meth:`Hardware.profile` takes.
-PROFILES = ("ideal", *_PROFILE_RATES)
+#: The names :meth:`Hardware.profile` takes: each ECU also with the delay predictor
+#: (``"ecu-1kHz-predictor"``: :meth:`Hardware.ecu` with ``predictor=True``).
+PROFILES = ("ideal", *_PROFILE_RATES, *(f"{k}-predictor" for k in _PROFILE_RATES))

@@ -58,20 +58,27 @@ class Entry:
         The system ("passive", "nac", a registered controller).
     params : Params
         Its design parameters (a preset's, or the calibrated defaults).
+    predictor : bool
+        Run it with the ECU's delay predictor (``Hardware(predictor=True)``, docs/robust.md).
     """
 
     label: str
     system: str
     params: Params
+    predictor: bool = False
 
 
 def default_entries() -> list[Entry]:
-    """The hardware preset, the paper-gain NAC and the 1 kHz LQR baseline, and passive."""
+    """The hardware preset, the robust NAC (with the delay predictor), the paper-gain NAC and
+    the 1 kHz LQR baseline, and passive."""
 
     out = [Entry("passive", "passive", Params())]
     names = presets.names()
     if "hardware-1kHz" in names:
         out.append(Entry("NAC hardware-1kHz", "nac", presets.load("hardware-1kHz")))
+    if "nac-robust-1kHz" in names:  # tuned with the predictor on: it runs with it
+        out.append(Entry("NAC nac-robust-1kHz", "nac", presets.load("nac-robust-1kHz"),
+                         predictor=True))
     out.append(Entry("NAC paper gains", "nac", Params()))
     if "lqr-1kHz" in names:
         out.append(Entry("LQR lqr-1kHz", "lqr", presets.load("lqr-1kHz")))
@@ -147,7 +154,7 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
     """
 
     entries = list(entries or default_entries())
-    jobs = [(e, r, Hardware.ecu(rate, params=e.params), 0)
+    jobs = [(e, r, Hardware.ecu(rate, params=e.params, predictor=e.predictor), 0)
             for rate in rates_hz for e in entries for r in roads]
     if workers <= 1:
         rows = [_job(j) for j in jobs]
