@@ -145,3 +145,27 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_robust_nac_and_modal_full_car_names():
+    """Issue 19 items 4 and 5: the hardware option ``predictor`` and its profiles, the
+    tuner's ``[uncertainty]``, the preset ``nac-robust-1kHz`` and the full-car system
+    ``nac_modal``."""
+    from suspensionlab import presets
+    from suspensionlab.hardware import PROFILES, Hardware
+    from suspensionlab.hardware.predictor import predict
+    from suspensionlab.studies.tune.spec import Corner, UncertaintySection
+    from suspensionlab.vehicle.modal import MODAL_NAC, warp, warp_vector
+    from suspensionlab.vehicle.simulate import SYSTEM_NAMES
+
+    assert Hardware.ecu(1000.0, predictor=True).predictor
+    assert Hardware.profile("ecu-1kHz-predictor").predictor and "ecu-1kHz-predictor" in PROFILES
+    assert predict(np.zeros(8), [0.0], 1e-3, Params()).shape == (8,)
+    u = UncertaintySection(corners=[Corner(name="gain-max", Ku="max", beta_e=1.2)])
+    assert u.objectives == "nominal"
+    assert "nac-robust-1kHz" in presets.names()
+    assert presets.hardware("nac-robust-1kHz").predictor
+    assert MODAL_NAC == "nac_modal" and "nac_modal" in SYSTEM_NAMES
+    pos = ((1.3, 0.75), (1.3, -0.75), (-1.3, 0.75), (-1.3, -0.75))
+    assert abs(warp([1.0, -1.0, -1.0, 1.0], pos) - 2.0) < 1e-12
+    assert warp_vector(pos)[0] > 0

@@ -94,7 +94,31 @@ def filter_rate(x, p, j):
 
 
 def _modal_u_template(t, i, x, y, xc, p, pc, dxc, wk):
-    """Corner i's NAC on its share of the modal target; its filter rate is eq. M1's."""
+    """Valve current (mA) of corner i of the warp-free NAC (module docstring,
+    eq. M1): the corner's NAC law, with the rate of its target xf_i replaced by the rigid-body
+    projection of the four corners' filter rates.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (vehicle/fullcar.py), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's NAC states (controllers/nac.py).
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed parameter vector.
+    dxc : ndarray
+        Written: the rates of ``xc``.
+    wk : ndarray
+        Work space.
+    """
     u = LAW(t, y, xc, pc, dxc, wk)
     s = 0.0
     for j in range(4):
@@ -104,25 +128,46 @@ def _modal_u_template(t, i, x, y, xc, p, pc, dxc, wk):
 
 
 modal_nac_u = specialise(_modal_u_template, "fc_u_nac_modal", LAW=cnac.law)
-modal_nac_u.__doc__ = """Valve current (mA) of corner i of the warp-free NAC (module docstring,
-eq. M1): the corner's NAC law, with the rate of its target xf_i replaced by the rigid-body
-projection of the four corners' filter rates."""
 
 
 def _modal_signals_template(t, i, x, y, xc, dxc, p, pc, wk, out):
+    """The NAC's signals (controllers/nac.py SIGNAL_NAMES) of corner i
+    of the warp-free NAC.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    x : ndarray
+        The full car's state (vehicle/fullcar.py), SI units.
+    y : ndarray
+        The corner's measurements xs, vs, xu, vu, PL, Av, xr, vr (SI units).
+    xc : ndarray
+        The corner's NAC states (controllers/nac.py).
+    dxc : ndarray
+        The rates of ``xc`` as the law wrote them.
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed parameter vector.
+    wk : ndarray
+        Work space.
+    out : ndarray
+        Written: the corner's NAC signals.
+    """
     SIGNALS(t, y, xc, dxc, pc, wk, out)
 
 
 modal_nac_signals = specialise(_modal_signals_template, "fc_sig_nac_modal",
                                SIGNALS=cnac.signals)
-modal_nac_signals.__doc__ = """The NAC's signals (controllers/nac.py SIGNAL_NAMES) of corner i
-of the warp-free NAC."""
 
 
 def warp_vector(positions) -> np.ndarray:
     """The unit warp vector w (4,): the corner pattern no rigid-body motion makes (J^T w = 0,
-    J's rows (1, -x_i, y_i)), signed so that w_fl > 0. For a rectangle, w = (1, -1, -1, 1)/2
-    scaled by the lever arms.
+    J's rows (1, -x_i, y_i)), signed so that w_fl > 0. For a rectangle (equal tracks), w =
+    (1, -1, -1, 1) / 2.
 
     Parameters
     ----------
