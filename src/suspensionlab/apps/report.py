@@ -549,7 +549,9 @@ def _hardware_section(d: Doc, hw: dict[str, Any]) -> None:
         "of computation delay, the rated valve current 3.73 mA, realistic sensor noise, "
         "12-bit ADC and DAC, a Kalman filter for the states it does not measure; "
         "docs/hardware.md). `hardware-1kHz` is the NAC preset the tuner found "
-        "(`suspensionlab.presets`), `lqr-1kHz` the LQR tuned the same way; the paper-gain "
+        "(`suspensionlab.presets`), `nac-robust-1kHz` the NAC tuned on the uncertain plant "
+        "and run with the ECU's delay predictor (docs/robust.md), "
+        "`lqr-1kHz` the LQR tuned the same way; the paper-gain "
         "NAC and the arena's LQR are the continuous designs put in the same loop. Ratios "
         "are to the passive suspension on the same road.")
     df = hw["table"]
