@@ -61,7 +61,7 @@ def comfort(a) -> None:
     print("|---|---|---|---|---|---|")
     for road in roads:
         sp = parse_road_spec(road)
-        for name, pred in ENTRIES:
+        for name, pred in a.entries:
             if name not in presets.names():
                 continue
             prm = presets.load(name)
@@ -95,7 +95,11 @@ def main() -> None:
     p = sub.add_parser("comfort")
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--all-roads", action="store_true")
+    p.add_argument("--entries", default=",".join(f"{n}:{int(p)}" for n, p in ENTRIES),
+                   help="preset:predictor (1/0), comma-separated")
     a = ap.parse_args()
+    if a.cmd == "comfort":
+        a.entries = [(e.split(":")[0], e.split(":")[1] == "1") for e in a.entries.split(",")]
     {"robustness": robustness, "comfort": comfort}[a.cmd](a)
 
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from ..hardware import estimator as _est
 from ..hardware.ecu import kalman_correct, kalman_predict, quantise, valve_model
-from ..model.layout import AP
+from ..hardware.predictor import predict_state
+from ..model.layout import AP, pack
 from ..model.plant import N_PLANT
 from ..scoring.scores import scores
 from ..sim.checks import run_params
@@ -38,9 +39,15 @@ class ControllerPolicy:
         The environment it will act in (its rate, delay, rating and converters).
     params : Params, dict or preset name, optional
         The controller's design parameters (default: the environment's plant).
+    predictor : bool, optional
+        Predict the estimate over the environment's delay on the design plant before the law
+        reads it, as ``Hardware(predictor=True)`` does in the hardware loop (docs/robust.md;
+        e.g. for the ``nac-robust-1kHz`` preset). Default: the environment's
+        ``hardware.predictor``.
     """
 
-    def __init__(self, system: str, env: QuarterCarEnv, params=None):
+    def __init__(self, system: str, env: QuarterCarEnv, params=None,
+                 predictor: bool | None = None):
         sysm = get_system(system)
         if not sysm.is_controller:
             raise ValueError(f"{system!r} has no controller to act with")
@@ -53,6 +60,15 @@ class ControllerPolicy:
         hw = env.hardware.model_copy(update={"estimator": "kalman"})
         self._kf = _est.design(self.design, hw).packed()
         self._x0 = sysm.initial_state(self.design)[N_PLANT:].copy()
+        if predictor is None:
+            predictor = bool(getattr(env.hardware, "predictor", False))
+        if not isinstance(predictor, (bool, np.bool_)):
+            raise TypeError(f"predictor must be True or False (got {predictor!r})")
+        if predictor and env.hardware.delay_samples == 0:
+            raise ValueError("predictor compensates the computation delay: the environment "
+                             "has delay_samples = 0")
+        self.predictor = bool(predictor)
+        self._p_pred = pack(self.design.replace(u_max_mA=float(env.hardware.u_max_mA)))
         self.reset()
 
     def reset(self) -> None:
@@ -62,7 +78,7 @@ class ControllerPolicy:
         self._z = np.zeros(_est.N_EST)
         self._av = 0.0
         self._k = 0
-        self._buf = [0.0] * (self.env.hardware.delay_samples + 1)
+        self._buf = np.zeros(self.env.hardware.delay_samples + 1)
         self._work = (np.zeros(n), np.empty(max(1, self.law.n_work)), np.empty(n),
                       np.empty(n), np.empty(n), np.empty(n))
 
@@ -72,9 +88,12 @@ class ControllerPolicy:
         kalman_correct(self._z, m, f, self._kf)
         z = self._z
         y = np.array([z[0], z[1], z[2], z[3], m[3], self._av, z[4], z[5]])
+        env = self.env
+        if self.predictor:
+            predict_state(y, self._buf, self._k, env.hardware.delay_samples, env.ts,
+                          self._p_pred)
         y[self.law.mask < 0.5] = np.nan
         dxc, wk, k2, k3, k4, xt = self._work
-        env = self.env
         u = self._step(self._k * env.ts, y, self.xc, self._p, env.ts, dxc, wk, k2, k3, k4,
                        xt)
         u_max = float(env.hardware.u_max_mA)
