@@ -343,3 +343,15 @@ def test_a_road_sample_at_1e300_s_is_refused(tmp_path):
         warnings.simplefilter("error")  # no overflow warning on the way to the refusal
         with pytest.raises(ValueError, match=r"row 3: t = 1e\+300 s is beyond 1e\+07 s"):
             from_csv(_csv(tmp_path, [(0, 0), (1e300, 0.01)]))
+
+
+# ------------------------------------------ item 17: the sampled loop never runs past t_end
+
+def test_a_sampled_run_shorter_than_one_period_is_refused_and_none_runs_past_t_end():
+    from suspensionlab.sim.sampled import simulate_sampled
+
+    with pytest.raises(ValueError, match=r"t_end \(3 s\) is shorter than one sample period "
+                       r"\(10 s = 1 / rate_hz"):
+        simulate_sampled("skyhook", case=1, t_end=3.0, rate_hz=0.1)
+    r = simulate_sampled("passive", case=1, t_end=25.0, rate_hz=0.1)
+    assert r.t[-1] == pytest.approx(20.0)  # the last whole period at or before t_end
