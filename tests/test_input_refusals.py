@@ -294,7 +294,7 @@ def test_a_spring_in_kn_per_m_warns_with_the_ride_frequency():
     with pytest.warns(PhysicalRangeWarning, match=r"Ks = 16.812 N/m .* ride frequency at "
                       r"0.0383 Hz"):
         simulate("passive", case=1, t_end=0.2, params={"Ks": 16.812})
-    assert any("wheel-hop" in n for n in physical_notes(Params(Kt=190.0)))
+    assert any("wheel-hop" in n for n in physical_notes(Params(Kt=1000.0)))  # 2.8 Hz
 
 
 def test_a_league_row_that_did_not_finish_says_why():
