@@ -107,6 +107,24 @@ class Hardware(BaseModel):
         noise and ADC do not apply). "kalman": it sees the sensors, through a steady-state
         Kalman filter for xs, vs, xu, vu, xr, vr and the valve model for Av
         (:mod:`suspensionlab.hardware.estimator`).
+    preview_m : float
+        Road preview distance, m (0: no preview sensor). A look-ahead sensor reads the road
+        height ``preview_m`` ahead of the wheel; the ECU buffers its readings, so a
+        controller that reads the preview (``lqr_preview``, ``mpc_preview``) knows the road
+        from the wheel to ``preview_m`` ahead (docs/predictive.md).
+    preview_noise : float
+        White noise of each preview reading, m (1 s.d.).
+    preview_rate_hz : float or None
+        The preview sensor's rate, Hz (None: the ECU's rate); the ECU rate must be a whole
+        multiple of it. Between readings the ECU interpolates linearly.
+    preview_bias_m : float
+        A constant offset of every preview reading, m.
+    preview_dropout : float
+        Probability that a preview reading is lost (the ECU then interpolates over the gap,
+        or holds the last reading).
+    preview_speed_mps : float
+        The vehicle speed, m/s, that turns the preview distance into time
+        (preview_m / preview_speed_mps); give the road's speed.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -122,6 +140,17 @@ class Hardware(BaseModel):
     dac_bits: Annotated[StrictInt | None, Field(None, ge=4, le=32,
                                                 description="current DAC resolution (bits)")]
     estimator: Literal["ideal", "kalman"] = "ideal"
+    preview_m: Annotated[Num, Field(0.0, ge=0, le=50, description="road preview distance (m)")]
+    preview_noise: Annotated[Num, Field(0.0, ge=0, le=0.1,
+                                        description="preview reading noise, 1 s.d. (m)")]
+    preview_rate_hz: Annotated[Num | None, Field(None, gt=0, le=1e7,
+                                                 description="preview sensor rate (Hz)")]
+    preview_bias_m: Annotated[Num, Field(0.0, ge=-0.1, le=0.1,
+                                         description="preview reading bias (m)")]
+    preview_dropout: Annotated[Num, Field(0.0, ge=0, lt=1,
+                                          description="probability a preview reading is lost")]
+    preview_speed_mps: Annotated[Num, Field(20.0, gt=0, le=100,
+                                            description="vehicle speed of the preview (m/s)")]
 
     @field_validator("noise", mode="before")
     @classmethod
@@ -146,7 +175,29 @@ class Hardware(BaseModel):
                              "estimator does not read: give estimator='kalman', or drop them")
         if self.dac_bits is not None and self.u_max_mA is None:
             raise ValueError("dac_bits needs u_max_mA: the current DAC spans +-u_max_mA")
+        if self.preview_m == 0 and (self.preview_noise or self.preview_bias_m
+                                    or self.preview_dropout
+                                    or self.preview_rate_hz is not None):
+            raise ValueError("preview_noise, preview_bias_m, preview_dropout and "
+                             "preview_rate_hz describe the preview sensor: give preview_m > 0, "
+                             "or drop them")
+        if self.preview_rate_hz is not None:
+            ratio = self.rate_hz / self.preview_rate_hz
+            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+                raise ValueError(f"preview_rate_hz ({self.preview_rate_hz:g} Hz) must divide "
+                                 f"the ECU rate rate_hz ({self.rate_hz:g} Hz) a whole number "
+                                 "of times")
         return self
+
+    def preview_samples(self) -> int:
+        """The ECU samples the preview spans: round(preview_m / preview_speed_mps x rate_hz).
+
+        Returns
+        -------
+        int
+            0 without a preview sensor.
+        """
+        return int(round(self.preview_m / self.preview_speed_mps * self.rate_hz))
 
     @classmethod
     def ecu(cls, rate_hz: float = 1000.0, params=None, **changes) -> Hardware:
@@ -196,7 +247,9 @@ class Hardware(BaseModel):
         return (f"{self.rate_hz:g} Hz, delay {self.delay_samples}, current {lim}, "
                 f"noise {'on' if self.noise else 'off'}, ADC "
                 f"{self.adc_bits or '-'} bit, DAC {self.dac_bits or '-'} bit, "
-                f"{self.estimator} estimator")
+                f"{self.estimator} estimator"
+                + (f", preview {self.preview_m:g} m at {self.preview_speed_mps:g} m/s"
+                   if self.preview_m else ""))
 
 
 #: The names :meth:`Hardware.profile` takes.

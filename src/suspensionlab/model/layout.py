@@ -95,3 +95,17 @@ HINF_N_MAX = 8
 # then the running controller's own gains (suspensionlab.model.gains): p[GAINS:GAINS + n]
 assert HINF + HINF_N_MAX * (HINF_N_MAX + 5) + 4 == GAINS, "gains.GAINS must follow HINF"
 N_P_EXT = GAINS + MAX_GAINS
+
+# The road preview (hardware option preview_m, docs/predictive.md): a controller that reads
+# it packs a vector longer than N_P_EXT, and the ECU loop writes the previewed road there at
+# every sample. p[PV_RATE] is the sample rate the controller was designed at (Hz; 0: it
+# reads no preview), p[PV_N] the number of samples previewed now, p[PV0 + j] the road
+# velocity vr (m/s) over sample k + j, j < p[PV_N] (zero beyond: the unknown road is taken
+# at its zero mean).
+PV_RATE = N_P_EXT
+PV_N = N_P_EXT + 1
+PV0 = N_P_EXT + 2
+#: The most samples of road a controller can take as preview.
+PV_MAX = 400
+#: The first free entry after the preview block (a preview controller's own arrays follow).
+N_P_PV = PV0 + PV_MAX

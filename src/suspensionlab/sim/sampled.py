@@ -50,9 +50,10 @@ from ..hardware.ecu import (
     valve_model,
 )
 from ..hardware.estimator import N_EST
+from ..hardware.preview import PV_BUF, pack_preview, preview_give, preview_reading, preview_start
 from ..infra.checks import check_real
 from ..model.gains import running
-from ..model.layout import U_EXT, pack
+from ..model.layout import N_P_PV, PV_RATE, U_EXT, pack
 from ..model.params import Params
 from ..model.plant import N_PLANT, plant_rhs, tire_force, tire_outputs
 from ..numerics.engine import DP5_TABLEAU, OK, Compiled
@@ -169,7 +170,7 @@ PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
 def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
-                      xlim, xclim, P, hw, kf, seed, n_sig, n_work):
+                      xlim, xclim, P, hw, kf, seed, n_sig, n_work, pvh):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
@@ -204,8 +205,15 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     steps = 0
     i_bp = 0
     k_out = 0
-    if hw[H_SIGMA] + hw[H_SIGMA + 1] + hw[H_SIGMA + 2] + hw[H_SIGMA + 3] > 0.0:
+    # the road preview: a sensor ahead, read by a controller that declares it (PV_RATE)
+    has_pv = pvh[0] > 0.5 and p_ctrl.shape[0] >= N_P_PV and p_ctrl[PV_RATE] > 0.0
+    pbuf = np.zeros(PV_BUF)
+    plast = np.zeros(2)
+    if hw[H_SIGMA] + hw[H_SIGMA + 1] + hw[H_SIGMA + 2] + hw[H_SIGMA + 3] > 0.0 or (
+            has_pv and pvh[2] + pvh[4] > 0.0):
         np.random.seed(seed)
+    if has_pv:
+        preview_start(ts, road, pvh, pbuf, plast)
     w, s, tx, tc = road
     for k in range(n + 1):
         t0 = k * ts
@@ -216,6 +224,9 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         f_act = estimate(x, xr, vr, m, z, av_hat, hw, kf, p_ctrl, y)
         for i in range(8):
             yc[i] = y[i] if MEASURED[i] > 0.5 else np.nan
+        if has_pv:
+            preview_reading(k, ts, road, pvh, pbuf, plast)
+            preview_give(k, ts, pvh, pbuf, plast, p_ctrl)
         recording = k % every == 0 or k == n
         if recording:
             rec[k_out, :N_PLANT] = x
@@ -449,6 +460,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
                      rtol: float = 1e-7, dt_out: float | None = None, *,
                      rate_hz=_UNSET, delay_samples=_UNSET, u_max_mA=_UNSET, noise=_UNSET,
                      adc_bits=_UNSET, dac_bits=_UNSET, estimator=_UNSET,
+                     preview_m=_UNSET, preview_noise=_UNSET,
                      hardware: Hardware | str | Mapping | None = None, seed: int = 0,
                      plant_params: Params | dict | None = None) -> Result:
     """The plant under a controller closed the way an ECU would (docs/hardware.md).
@@ -489,12 +501,17 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         The hardware options (:class:`suspensionlab.hardware.Hardware`, whose defaults are
         the ideal loop: 100 kHz, no delay, no limit, no noise, no quantisation, true state).
         Each one given overrides ``hardware``.
+    preview_m, preview_noise
+        The road preview sensor's distance (m) and reading noise (m, 1 s.d.); its rate,
+        bias, dropouts and speed are the fields ``preview_*`` of ``hardware``
+        (:mod:`suspensionlab.hardware.preview`). Only a controller that reads the preview
+        (``lqr_preview``, ``mpc_preview``) uses it.
     hardware : Hardware, str or dict, optional
         A set of options: a :class:`~suspensionlab.hardware.Hardware`, a profile name
         ("ideal", "ecu-500Hz", "ecu-1kHz", "ecu-2kHz": :meth:`Hardware.ecu`) or a dict of
         its fields.
     seed : int
-        Seed of the sensor noise (the same seed gives the same run).
+        Seed of the sensor and preview noise (the same seed gives the same run).
     plant_params : Params or dict of overrides, optional
         The true plant, when it differs from the design (a robustness study).
 
@@ -550,7 +567,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     try:
         hw = resolve_hardware(hardware, prm, rate_hz=rate_hz, delay_samples=delay_samples,
                        u_max_mA=u_max_mA, noise=noise, adc_bits=adc_bits, dac_bits=dac_bits,
-                       estimator=estimator)
+                       estimator=estimator, preview_m=preview_m, preview_noise=preview_noise)
     except ValidationError as exc:
         kind = TypeError if exc.errors()[0]["type"].endswith("_type") else ValueError
         raise kind("simulate_sampled: " + _first_error(exc)) from None
@@ -600,6 +617,12 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     if limit is not None and hw.u_max_mA is None:
         hw = Hardware(**{**hw_info, "u_max_mA": limit})
     p_ctrl = sysm.pack(design)
+    pvh = pack_preview(hw)
+    if p_ctrl.shape[0] >= N_P_PV and p_ctrl[PV_RATE] > 0.0 and abs(
+            p_ctrl[PV_RATE] - rate) > 1e-9 * rate:
+        raise ValueError(f"{sysm.name} is designed for a {p_ctrl[PV_RATE]:g} Hz ECU and the "
+                         f"loop runs at rate_hz = {rate:g} Hz: set its design rate gain "
+                         f"to {rate:g} (docs/predictive.md)")
     p_plant = pack(plant_prm.replace(u_max_mA=limit) if limit != plant_prm.u_max_mA
                    else plant_prm)
     kfd = (_est.design(design, hw) if hw.estimator == "kalman" else _est.no_filter(design, hw))
@@ -613,7 +636,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period, rtol,
         np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
-        len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work))
+        len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work), pvh)
     if status != OK:
         raise SimulationError(f"{sysm.name} sampled at {rate:g} Hz ({hw.describe()}) diverged",
                               float(tf), dict(zip(sysm.state_names[:N_PLANT],
