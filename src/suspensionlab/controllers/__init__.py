@@ -12,7 +12,7 @@ from ..model.gains import GainSet, gain
 
 # isort: off
 # each module registers its controllers on import, in the registry's order
-from . import nac, skyhook, lqr, hinf, preview  # noqa: F401
+from . import nac, skyhook, lqr, hinf, preview, mpc  # noqa: F401
 # isort: on
 from .base import BASE_OUTPUTS, MEASURABLE, Controller, Law
 from .registry import (
