@@ -40,7 +40,7 @@ CLI = {
     "tune": {"--export", "--out", "--scheduler", "--workers"},
 }
 BUILT_IN = ("nac", "annc", "nac_noadapt", "nac_nolanding", "lk", "skyhook", "groundhook",
-            "hybrid", "lqr", "hinf")
+            "hybrid", "lqr", "hinf", "lqr_preview", "mpc", "mpc_preview")
 
 
 def _hinf_available() -> bool:
@@ -145,3 +145,15 @@ def test_cli_commands_and_their_options(command):
     assert CLI[command] <= options, CLI[command] - options
     r = CliRunner().invoke(app, [command, "--help"])
     assert r.exit_code == 0
+
+
+def test_preview_hardware_options_and_predictive_controllers():
+    from suspensionlab.hardware import Hardware
+    from suspensionlab.sim.sampled import simulate_sampled
+
+    hw = Hardware.ecu(1000.0, preview_m=5.0, preview_noise=0.001)
+    assert (hw.preview_m, hw.preview_noise) == (5.0, 0.001)
+    for name in ("lqr_preview", "mpc", "mpc_preview"):
+        res = simulate_sampled(name, case=3, t_end=0.2, hardware="ecu-1kHz", preview_m=5.0,
+                               preview_noise=0.001, seed=1)
+        assert np.all(np.isfinite(res["u"]))

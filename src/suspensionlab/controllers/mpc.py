@@ -49,7 +49,7 @@ from ..numerics.jit import jit
 from .base import Controller, Law
 from .lqr import MEASURES
 from .preview import PreviewDesign, preview_design
-from .qp import EXIT_OK, QP_INF, check_solver, solve_qp
+from .qp import QP_INF, check_solver, solve_qp
 from .registry import register
 
 #: The prediction horizon, s: the 0.25 s preview and the body's half-period after a bump.

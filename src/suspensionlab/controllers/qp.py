@@ -102,12 +102,13 @@ def solve_qp(n, ms, H, f, A, bupper, blower, x):
     return flag
 
 
-def check_solver() -> None:
+def check_solver(atol: float = 1e-9) -> None:
     """Solve a small QP with a known solution through the compiled path.
 
     Parameters
     ----------
-    None
+    atol : float
+        The tolerance on the known solution.
 
     Raises
     ------
@@ -123,7 +124,7 @@ def check_solver() -> None:
     bl = np.array([-QP_INF, -0.2])
     x = np.zeros(2)
     flag = solve_qp(2, 0, H, f, A, bu, bl, x)
-    if flag not in EXIT_OK or not np.allclose(x, [0.5, 0.5], atol=1e-9):
+    if flag not in EXIT_OK or not np.allclose(x, [0.5, 0.5], atol=atol):
         from importlib.metadata import version
 
         raise RuntimeError(f"DAQP {version('daqp')} ({DAQP_LIBRARY}) gave exit flag {flag} "
