@@ -1,0 +1,150 @@
+"""The verdicts of docs/predictive.md: MPC without and with preview in the 1 kHz ECU.
+
+    nice -n 10 python scripts/predictive_study.py verdicts --out docs/predictive_verdicts.csv
+    nice -n 10 python scripts/predictive_study.py plants --n 1000 --out docs/predictive_plants.csv
+    nice -n 10 python scripts/predictive_study.py front --out docs/predictive_front.csv
+
+``verdicts``: Cases 1, 3, 4 and ISO 8608 A-D at 10, 20, 30 m/s (seeds 0..4 on the ISO roads),
+each controller against the passive car on the same road and seed, in the ECU of
+``Hardware.ecu(1000)`` (one sample of delay, the rated current, sensor noise, 12-bit
+converters, the Kalman estimator), with the preview sensor at 0.25 s x the road's speed for
+``mpc_preview`` and ``lqr_preview``. ``plants``: constraint violations (travel outside
+ST_C..ST_E, liftoff) of the controllers designed on the nominal plant over n true plants
+(:func:`suspensionlab.studies.robustness.variants`, seed 0) on Cases 3 and 4, with Wilson
+intervals. ``front``: the cost weights' trade-off (Wk against tire load) on ISO C at 20 m/s.
+One worker; every row is written as it comes (the CSV is replaced whole at the end).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+import warnings
+
+import pandas as pd
+
+from suspensionlab.hardware import Hardware
+from suspensionlab.road import parse_road_spec
+from suspensionlab.scoring.scores import scores
+from suspensionlab.sim.results import SimulationError
+from suspensionlab.sim.sampled import simulate_sampled
+from suspensionlab.studies.robustness import variants, wilson
+
+PREVIEW_S = 0.25
+#: The gains the verdicts use (the front's pick, docs/predictive.md).
+GAINS = {"mpc": {"mpc.mpc_tire_max": 0.004, "mpc.mpc_accel_max": 1.0},
+         "mpc_preview": {"mpc_preview.mpc_tire_max": 0.004,
+                         "mpc_preview.mpc_accel_max": 1.0}}
+
+
+def _run(system: str, road: str, seed: int, plant=None, params=None) -> dict:
+    rd = parse_road_spec(road).build(seed)
+    speed = float(road.split("@")[1].split(":")[0]) if "@" in road else 20.0
+    pv = dict(preview_m=PREVIEW_S * speed, preview_speed_mps=speed) \
+        if system.endswith("preview") else {}
+    hw = Hardware.ecu(1000.0, **pv)
+    t_end = 10.0 if road.startswith("iso") else 3.0
+    prm = params if params is not None else GAINS.get(system)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = simulate_sampled(system, road=rd, t_end=t_end, hardware=hw, seed=seed,
+                                   params=prm, plant_params=plant)
+    except SimulationError as exc:
+        return {"status": "diverged", "detail": str(exc)[:120]}
+    s = scores(res)
+    p = res.params
+    s.update(status="ok", st_min=float(res["ST"].min()), st_max=float(res["ST"].max()),
+             travel_violation=bool(res["ST"].min() <= p.ST_C or res["ST"].max() >= p.ST_E),
+             liftoff=bool(res["F_contact"].min() <= 0.0))
+    return s
+
+
+def _write(rows: list[dict], out: str) -> None:
+    d = os.path.dirname(os.path.abspath(out))
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    os.close(fd)
+    pd.DataFrame(rows).to_csv(tmp, index=False)
+    os.replace(tmp, out)
+
+
+def verdicts(out: str, seeds: int, roads: list[str]) -> None:
+    rows = []
+    for road in roads:
+        n_seeds = seeds if road.startswith("iso") else 1
+        for seed in range(n_seeds):
+            ref = _run("passive", road, seed)
+            for system in ("lqr_preview", "mpc", "mpc_preview"):
+                t = time.time()
+                s = _run(system, road, seed)
+                row = {"system": system, "road": road, "seed": seed,
+                       "aw_ratio": s.get("aw_rms", math.nan) / ref["aw_rms"],
+                       "tire_ratio": s.get("tire_load_rms", math.nan) / ref["tire_load_rms"],
+                       "travel_violation": s.get("travel_violation"),
+                       "liftoff": s.get("liftoff"), "status": s["status"],
+                       "seconds": time.time() - t}
+                rows.append(row)
+                print(row, flush=True)
+                _write(rows, out)
+
+
+def plants(out: str, n: int) -> None:
+    rows = []
+    for i, plant in enumerate(variants(n, seed=0)):
+        for system in ("mpc", "mpc_preview"):
+            for road in ("case3", "case4"):
+                s = _run(system, road, 0, plant=plant)
+                rows.append({"plant": i, "system": system, "road": road,
+                             "violation": bool(s.get("travel_violation", True)
+                                               or s.get("liftoff", True)),
+                             "status": s["status"]})
+        if i % 10 == 0:
+            _write(rows, out)
+            df = pd.DataFrame(rows)
+            for system, g in df.groupby("system"):
+                k = int(g.groupby("plant")["violation"].any().sum())
+                lo, hi = wilson(k, g["plant"].nunique())
+                print(f"{i + 1} plants, {system}: {k} with a violation, Wilson 95 % "
+                      f"[{float(lo):.3%}, {float(hi):.3%}]", flush=True)
+    _write(rows, out)
+
+
+def front(out: str) -> None:
+    rows = []
+    ref = _run("passive", "iso:C@20", 0)
+    for system in ("mpc", "mpc_preview"):
+        for tire in (0.003, 0.004, 0.005, 0.006, 0.008):
+            for acc in (0.5, 1.0, 2.0):
+                prm = {f"{system}.mpc_tire_max": tire, f"{system}.mpc_accel_max": acc}
+                s = _run(system, "iso:C@20", 0, params=prm)
+                row = {"system": system, "tire_max": tire, "accel_max": acc,
+                       "aw_ratio": s["aw_rms"] / ref["aw_rms"],
+                       "tire_ratio": s["tire_load_rms"] / ref["tire_load_rms"],
+                       "travel_use": s["travel_use"]}
+                rows.append(row)
+                print(row, flush=True)
+                _write(rows, out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("verdicts", "plants", "front"))
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--roads", default="case1,case3,case4,iso:C@20,iso:A@20,iso:B@20,"
+                    "iso:D@20,iso:C@10,iso:C@30")
+    a = ap.parse_args()
+    if a.what == "verdicts":
+        verdicts(a.out, a.seeds, a.roads.split(","))
+    elif a.what == "plants":
+        plants(a.out, a.n)
+    else:
+        front(a.out)
+
+
+if __name__ == "__main__":
+    main()
