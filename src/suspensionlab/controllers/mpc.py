@@ -62,6 +62,8 @@ N_SLACK = 5
 RHO_LINEAR = 1e5
 RHO_QUADRATIC = 1e7
 N_XI = 6 + PV_MAX
+#: Scratch of the law: v_0, exit flag, then the last call's t, y[0:7], u and preview length.
+N_WORK = 12
 
 # the vector: KX, KW (the LQ preview law), then the QP's data
 KX = N_P_PV
@@ -324,7 +326,9 @@ def mpc_solve(y, p, theta):
 @jit
 def law(t, y, xc, p, dxc, wk):
     """u = the LQ preview law + the QP's first correction v_0, mA (module docstring); the
-    LQ preview law alone if the QP fails. wk[0] = v_0 (mA), wk[1] = DAQP's exit flag.
+    LQ preview law alone if the QP fails. wk[0] = v_0 (mA), wk[1] = DAQP's exit flag; a
+    second call at the same time and measurements (the ECU loop's record, then its step)
+    returns the first one's current without solving again.
 
     Parameters
     ----------
@@ -338,19 +342,29 @@ def law(t, y, xc, p, dxc, wk):
         The MPC's vector (:func:`parameter_pack`).
     dxc : ndarray, shape (0,)
         Their derivatives (none to write).
-    wk : ndarray, shape (2,)
-        Written: v_0 and the exit flag.
+    wk : ndarray, shape (N_WORK,)
+        Written: v_0, the exit flag, then the time, measurements and current of this call.
 
     Returns
     -------
     float
         The valve current u, mA.
     """
+    same = wk[2] == t and wk[11] == p[PV_N]
+    for i in range(7):
+        same = same and wk[3 + i] == y[i]
+    if same:
+        return wk[10]
     theta = np.zeros(int(p[Q_N]))
     u_lq, flag = mpc_solve(y, p, theta)
     v0 = theta[0] if (flag == 1 or flag == 2) else 0.0
     wk[0] = v0
     wk[1] = flag
+    wk[2] = t
+    for i in range(7):
+        wk[3 + i] = y[i]
+    wk[10] = u_lq + v0
+    wk[11] = p[PV_N]
     return u_lq + v0
 
 
@@ -370,7 +384,7 @@ def signals(t, y, xc, dxc, p, wk, out):
         Their derivatives (none).
     p : ndarray
         The parameter vector.
-    wk : ndarray, shape (2,)
+    wk : ndarray, shape (N_WORK,)
         The law's scratch.
     out : ndarray, shape (2,)
         Written: mpc_v (mA), mpc_flag.
@@ -456,7 +470,7 @@ for _name, _pv, _what in (("mpc", False, "constrained linear MPC (travel, tire l
                            "rated current) around an LQR, solved by DAQP at every sample"),
                           ("mpc_preview", True, "constrained linear MPC with road preview "
                            "around the LQ preview law, solved by DAQP at every sample")):
-    register(Controller(_name, _what, Law(_name, MEASURES, law, signals, 2), (),
+    register(Controller(_name, _what, Law(_name, MEASURES, law, signals, N_WORK), (),
                         ("mpc_v", "mpc_flag"), packer(_name, _pv), _no_state, _no_state,
                         source="Rossiter et al., Automatica 34(1):65-73, 1998 (pre-stabilised "
                         "MPC); Tomizuka 1976 (preview); DAQP: Arnstrom et al., IEEE TAC 2022",

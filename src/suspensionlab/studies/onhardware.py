@@ -22,13 +22,14 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
 import pandas as pd
 
 from .. import presets
+from ..controllers.registry import get as get_controller
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
 from ..infra.parallel import process_pool
@@ -58,11 +59,14 @@ class Entry:
         The system ("passive", "nac", a registered controller).
     params : Params
         Its design parameters (a preset's, or the calibrated defaults).
+    hardware : dict
+        Hardware options over the ECU's (the preview sensor of a preview controller).
     """
 
     label: str
     system: str
     params: Params
+    hardware: dict = field(default_factory=dict)
 
 
 def default_entries() -> list[Entry]:
@@ -76,7 +80,33 @@ def default_entries() -> list[Entry]:
     if "lqr-1kHz" in names:
         out.append(Entry("LQR lqr-1kHz", "lqr", presets.load("lqr-1kHz")))
     out.append(Entry("LQR arena weights", "lqr", Params()))
+    # the predictive controllers (docs/predictive.md); the preview at 0.25 s x 20 m/s
+    out.append(Entry("LQ preview 0.25 s", "lqr_preview", Params(), PREVIEW))
+    out.append(Entry("MPC", "mpc", Params()))
+    out.append(Entry("MPC preview 0.25 s", "mpc_preview", Params(), PREVIEW))
     return out
+
+
+#: The preview sensor of the predictive entries: 5 m ahead at 20 m/s (0.25 s).
+PREVIEW = {"preview_m": 5.0, "preview_speed_mps": 20.0}
+
+
+def at_rate(entry: Entry, rate_hz: float) -> Params:
+    """The entry's design parameters at an ECU rate: a controller designed in discrete time
+    (a gain named ``*_rate_hz``, as ``mpc_rate_hz``) is designed at ``rate_hz``.
+
+    Parameters
+    ----------
+    entry : Entry
+        The controller.
+    rate_hz : float
+        The ECU's rate, Hz.
+    """
+    if entry.system == "passive":
+        return entry.params
+    gains = get_controller(entry.system).gains
+    rates = [g for g in (gains.names() if gains is not None else ()) if g.endswith("_rate_hz")]
+    return entry.params.replace(**{f"{entry.system}.{g}": float(rate_hz) for g in rates})
 
 
 def _t_end(spec: str) -> float:
@@ -147,7 +177,8 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
     """
 
     entries = list(entries or default_entries())
-    jobs = [(e, r, Hardware.ecu(rate, params=e.params), 0)
+    jobs = [(replace(e, params=at_rate(e, rate)),
+             r, Hardware.ecu(rate, params=e.params, **e.hardware), 0)
             for rate in rates_hz for e in entries for r in roads]
     if workers <= 1:
         rows = [_job(j) for j in jobs]
