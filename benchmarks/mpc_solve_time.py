@@ -4,9 +4,9 @@
 
 Runs ``mpc`` and ``mpc_preview`` (0.25 s of preview) in the 1 kHz ECU on the road, then
 times the compiled law (the QP's set-up and DAQP's solve) once per recorded sample on the
-states and previews that run saw, each call timed on its own with ``time.perf_counter_ns``
-(the Python call overhead, about 1 us, is included: an upper bound). Prints p50, p99 and the
-maximum and draws the histogram.
+states and previews that run saw, each call timed on its own by the thread's CPU clock
+(``--wall``: the wall clock; the Python call overhead, about 1 us, is included: an upper
+bound). Prints p50, p99 and the maximum and draws the histogram.
 """
 
 from __future__ import annotations
@@ -23,6 +23,9 @@ from suspensionlab.road import parse_road_spec, road_eval
 from suspensionlab.sim.sampled import simulate_sampled
 from suspensionlab.sim.systems import get_system
 
+#: The clock: this thread's CPU time (a shared machine's preemption left out); --wall for
+#: the wall clock.
+CLOCK = time.thread_time_ns
 COLS = ("xs_hat", "vs_hat", "xu_hat", "vu_hat", "PL_hat", "Av_hat", "xr_hat", "vr_hat")
 
 
@@ -53,9 +56,10 @@ def times_us(system: str, road: str, t_end: float) -> np.ndarray:
             p[PV0:PV0 + n_pv] = np.diff(h) / ts
             p[PV0 + n_pv:PV0 + PV_MAX] = 0.0
         y = np.ascontiguousarray(y)
-        t0 = time.perf_counter_ns()
+        wk[:] = 0.0  # no reuse of the previous solve
+        t0 = CLOCK()
         law(ti, y, xc, p, xc, wk)
-        out[i] = (time.perf_counter_ns() - t0) / 1e3
+        out[i] = (CLOCK() - t0) / 1e3
     return out
 
 
@@ -64,7 +68,11 @@ def main() -> None:
     ap.add_argument("--road", default="iso:C@20")
     ap.add_argument("--t-end", type=float, default=5.0)
     ap.add_argument("--out", default=None, help="PNG of the histogram")
+    ap.add_argument("--wall", action="store_true", help="time by the wall clock")
     a = ap.parse_args()
+    global CLOCK
+    if a.wall:
+        CLOCK = time.perf_counter_ns
     data = {}
     for system in ("mpc", "mpc_preview"):
         us = times_us(system, a.road, a.t_end)
