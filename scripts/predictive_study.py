@@ -12,7 +12,8 @@ converters, the Kalman estimator), with the preview sensor at 0.25 s x the road'
 ST_C..ST_E, liftoff) of the controllers designed on the nominal plant over n true plants
 (:func:`suspensionlab.studies.robustness.variants`, seed 0) on Cases 3 and 4, with Wilson
 intervals. ``front``: the cost weights' trade-off (Wk against tire load) on ISO C at 20 m/s.
-One worker; every row is written as it comes (the CSV is replaced whole at the end).
+One worker; every row is written as it comes (the CSV is replaced whole each time).
+``tables --out VERDICTS.csv --plants PLANTS.csv`` prints the Markdown tables of the doc.
 """
 
 from __future__ import annotations
@@ -129,10 +130,34 @@ def front(out: str) -> None:
                 _write(rows, out)
 
 
+def tables(verdicts_csv: str, plants_csv: str | None) -> None:
+    """Markdown tables of docs/predictive.md from the CSVs."""
+    df = pd.read_csv(verdicts_csv)
+    df["group"] = ["Cases 1, 3, 4" if r.startswith("case") else r for r in df.road]
+    print("| controller | roads | runs | Wk r.m.s. / passive (mean, max) | r.m.s. tire load / "
+          "passive (mean, max) | travel or liftoff violations |")
+    print("|---|---|---|---|---|---|")
+    for (g, system), d in df.groupby(["group", "system"], sort=False):
+        v = int((d.travel_violation.astype(bool) | d.liftoff.astype(bool)).sum())
+        print(f"| `{system}` | {g} | {len(d)} | {d.aw_ratio.mean():.2f}, {d.aw_ratio.max():.2f} "
+              f"| {d.tire_ratio.mean():.2f}, {d.tire_ratio.max():.2f} | {v} of {len(d)} |")
+    if plants_csv:
+        pl = pd.read_csv(plants_csv)
+        print()
+        print("| controller | plants | plants with a violation (Case 3 or 4) | Wilson 95 % |")
+        print("|---|---|---|---|")
+        for system, g in pl.groupby("system"):
+            n_pl = g["plant"].nunique()
+            k = int(g.groupby("plant")["violation"].any().sum())
+            lo, hi = wilson(k, n_pl)
+            print(f"| `{system}` | {n_pl} | {k} | [{float(lo):.1%}, {float(hi):.1%}] |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("verdicts", "plants", "front"))
-    ap.add_argument("--out", required=True)
+    ap.add_argument("what", choices=("verdicts", "plants", "front", "tables"))
+    ap.add_argument("--out", default=None, help="the CSV (tables: the verdicts CSV to read)")
+    ap.add_argument("--plants", default=None, help="tables: the plants CSV to read")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--roads", default="case1,case3,case4,iso:C@20,iso:A@20,iso:B@20,"
@@ -142,8 +167,10 @@ def main() -> None:
         verdicts(a.out, a.seeds, a.roads.split(","))
     elif a.what == "plants":
         plants(a.out, a.n)
-    else:
+    elif a.what == "front":
         front(a.out)
+    else:
+        tables(a.out, a.plants)
 
 
 if __name__ == "__main__":
