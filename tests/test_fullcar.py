@@ -184,6 +184,10 @@ def test_every_registered_controller_runs_per_corner(system):
     """Each arena controller at every corner, in phase: each corner is its quarter car."""
     if system == "hinf":
         pytest.importorskip("slycot")
+    if system in ("lqr_preview", "mpc", "mpc_preview"):  # quarter car only, refused clearly
+        with pytest.raises(ValueError, match="quarter car only"):
+            simulate(system, vehicle="full", case=1, t_end=0.1)
+        return
     q = simulate(system, case=1, t_end=1.0, rtol=1e-8)
     r = simulate(system, vehicle="full", case=1, t_end=1.0, rtol=1e-8)
     for w in CORNERS:

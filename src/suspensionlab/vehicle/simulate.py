@@ -150,7 +150,12 @@ class FullCarSystem:
         p[FC_DIST:FC_DIST + 12] = distribution(fc.positions).ravel()
         p[FC_CMOD:FC_CMOD + 3] = fc.modal_sky_gains()
         for i, prm in enumerate(fc.corners):
-            p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC] = self.corner_pack(prm)
+            pc = self.corner_pack(prm)
+            if pc.size > N_PC:  # a predictive design's arrays do not fit a corner's slot
+                raise ValueError(f"{self.name}: this controller runs on the quarter car only "
+                                 "(its design does not fit a corner of the full car; "
+                                 "docs/predictive.md)")
+            p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC] = pc
         return p
 
     def initial_state(self, fc: FullCarParams) -> np.ndarray:
