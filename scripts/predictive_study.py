@@ -92,9 +92,11 @@ def verdicts(out: str, seeds: int, roads: list[str]) -> None:
                 _write(rows, out)
 
 
-def plants(out: str, n: int) -> None:
+def plants(out: str, n: int, start: int = 0) -> None:
     rows = []
     for i, plant in enumerate(variants(n, seed=0)):
+        if i < start:  # a continued study: the first plants are in another CSV
+            continue
         for system in ("mpc", "mpc_preview"):
             for road in ("case3", "case4"):
                 s = _run(system, road, 0, plant=plant)
@@ -142,7 +144,7 @@ def tables(verdicts_csv: str, plants_csv: str | None) -> None:
         print(f"| `{system}` | {g} | {len(d)} | {d.aw_ratio.mean():.2f}, {d.aw_ratio.max():.2f} "
               f"| {d.tire_ratio.mean():.2f}, {d.tire_ratio.max():.2f} | {v} of {len(d)} |")
     if plants_csv:
-        pl = pd.read_csv(plants_csv)
+        pl = pd.concat([pd.read_csv(f) for f in plants_csv.split(",")])
         print()
         print("| controller | plants | plants with a violation (Case 3 or 4) | Wilson 95 % |")
         print("|---|---|---|---|")
@@ -160,13 +162,14 @@ def main() -> None:
     ap.add_argument("--plants", default=None, help="tables: the plants CSV to read")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--start", type=int, default=0, help="plants: the first plant to run")
     ap.add_argument("--roads", default="case1,case3,case4,iso:C@20,iso:A@20,iso:B@20,"
                     "iso:D@20,iso:C@10,iso:C@30")
     a = ap.parse_args()
     if a.what == "verdicts":
         verdicts(a.out, a.seeds, a.roads.split(","))
     elif a.what == "plants":
-        plants(a.out, a.n)
+        plants(a.out, a.n, a.start)
     elif a.what == "front":
         front(a.out)
     else:
