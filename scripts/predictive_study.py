@@ -115,10 +115,10 @@ def plants(out: str, n: int, start: int = 0) -> None:
     _write(rows, out)
 
 
-def front(out: str) -> None:
+def front(out: str, systems: list[str]) -> None:
     rows = []
     ref = _run("passive", "iso:C@20", 0)
-    for system in ("mpc", "mpc_preview"):
+    for system in systems:
         for tire in (0.003, 0.004, 0.005, 0.006, 0.008):
             for acc in (0.5, 1.0, 2.0):
                 prm = {f"{system}.mpc_tire_max": tire, f"{system}.mpc_accel_max": acc}
@@ -162,6 +162,7 @@ def main() -> None:
     ap.add_argument("--plants", default=None, help="tables: the plants CSV to read")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--systems", default="mpc,mpc_preview", help="front: the controllers")
     ap.add_argument("--start", type=int, default=0, help="plants: the first plant to run")
     ap.add_argument("--roads", default="case1,case3,case4,iso:C@20,iso:A@20,iso:B@20,"
                     "iso:D@20,iso:C@10,iso:C@30")
@@ -171,7 +172,7 @@ def main() -> None:
     elif a.what == "plants":
         plants(a.out, a.n, a.start)
     elif a.what == "front":
-        front(a.out)
+        front(a.out, a.systems.split(","))
     else:
         tables(a.out, a.plants)
 
