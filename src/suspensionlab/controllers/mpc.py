@@ -418,6 +418,8 @@ def design_of(name: str, prm: Params) -> MPCDesign:
         The parameters of the run.
     """
     key = (name, prm)
+    if not _DESIGNS:  # once per process, at the first design (not at import: cold start)
+        check_solver()
     if key not in _DESIGNS:
         if len(_DESIGNS) > 16:
             _DESIGNS.clear()
@@ -465,7 +467,6 @@ def packer(name: str, reads_preview: bool):
     return parameter_pack
 
 
-check_solver()
 for _name, _pv, _what in (("mpc", False, "constrained linear MPC (travel, tire load, PL, "
                            "rated current) around an LQR, solved by DAQP at every sample"),
                           ("mpc_preview", True, "constrained linear MPC with road preview "
