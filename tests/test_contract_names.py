@@ -48,7 +48,7 @@ LAB_QUERY_KEYS = ("vehicle", "road", "ctrl", "params", "set", "budget", "t_end",
                   "hw_rate", "hw_delay", "hw_umax", "hw_noise", "corner", "view", "league_ctrl",
                   "league_roads", "league_budgets")
 BUILT_IN = ("nac", "annc", "nac_noadapt", "nac_nolanding", "lk", "skyhook", "groundhook",
-            "hybrid", "lqr", "hinf")
+            "hybrid", "lqr", "hinf", "lqr_preview", "mpc", "mpc_preview")
 
 
 def _hinf_available() -> bool:
@@ -259,3 +259,15 @@ def test_robust_nac_and_modal_full_car_names():
     pos = ((1.3, 0.75), (1.3, -0.75), (-1.3, 0.75), (-1.3, -0.75))
     assert abs(warp([1.0, -1.0, -1.0, 1.0], pos) - 2.0) < 1e-12
     assert warp_vector(pos)[0] > 0
+
+
+def test_preview_hardware_options_and_predictive_controllers():
+    from suspensionlab.hardware import Hardware
+    from suspensionlab.sim.sampled import simulate_sampled
+
+    hw = Hardware.ecu(1000.0, preview_m=5.0, preview_noise=0.001)
+    assert (hw.preview_m, hw.preview_noise) == (5.0, 0.001)
+    for name in ("lqr_preview", "mpc", "mpc_preview"):
+        res = simulate_sampled(name, case=3, t_end=0.2, hardware="ecu-1kHz", preview_m=5.0,
+                               preview_noise=0.001, seed=1)
+        assert np.all(np.isfinite(res["u"]))
