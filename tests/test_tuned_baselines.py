@@ -4,6 +4,7 @@ the hand-picked gains stay available."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from suspensionlab.scoring.scores import scores
 from suspensionlab.studies.compare import league as L
 from suspensionlab.studies.compare import run as R
 from suspensionlab.studies.compare.verdict import ratio_table
-from suspensionlab.studies.tune.spec import load_spec
+from suspensionlab.studies.tune.spec import SpecError, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 NAC_SPEC = ROOT / "scripts" / "hardware" / "nac_1kHz.toml"
@@ -30,8 +31,12 @@ def test_a_spec_for_every_baseline_and_budget():
 
 @pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
 def test_baseline_specs_use_the_nac_studys_roads_loop_and_constraints(path):
-    nac, spec = load_spec(NAC_SPEC), load_spec(path)
     controller, budget = path.stem.rsplit("_", 1)
+    if controller == "hinf" and importlib.util.find_spec("slycot") is None:
+        with pytest.raises(SpecError, match="slycot"):  # refused up front without the extra
+            load_spec(path)
+        pytest.skip("hinf needs the optional extra suspensionlab[hinf] (slycot)")
+    nac, spec = load_spec(NAC_SPEC), load_spec(path)
     assert spec.study.controller == controller and spec.study.sampler == nac.study.sampler
     assert spec.roads == nac.roads and spec.objectives == nac.objectives
     assert spec.hardware["profile"] == nac.hardware["profile"] == "ecu"
