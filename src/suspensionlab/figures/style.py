@@ -17,7 +17,7 @@ COLOURS = {"passive": "0.35", "skyhook": "tab:orange", "groundhook": "tab:green"
            "hybrid": "tab:olive", "lqr": "tab:purple", "hinf": "tab:cyan", "lk": "tab:brown",
            "nac": "tab:red", "annc": "tab:blue", "nac_noadapt": "tab:pink",
            "nac_nolanding": "#8c6d31", "skyhook_modal": "#e7969c", "lqr_preview": "#7b4173",
-           "mpc": "#3182bd", "mpc_preview": "#31a354"}
+           "mpc": "#3182bd", "mpc_preview": "#31a354", "nac_modal": "#ad494a"}
 #: colours for the controllers not listed (a user's): picked by a hash of the name, so the
 #: same name gets the same colour in every figure and every run
 EXTRA = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d",
@@ -25,7 +25,9 @@ EXTRA = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a67
 LABELS = {"passive": "passive", "skyhook": "skyhook", "groundhook": "groundhook",
           "hybrid": "hybrid sky-/groundhook", "lqr": "LQR", "hinf": "H-infinity",
           "lk": "LK backstepping", "nac": "NAC", "annc": "ANNC (no filter)",
-          "nac_noadapt": "NAC without adaptation", "nac_nolanding": "NAC without landing tire"}
+          "nac_noadapt": "NAC without adaptation", "nac_nolanding": "NAC without landing tire",
+          "skyhook_modal": "modal skyhook", "nac_modal": "warp-free NAC",
+          "lqr_preview": "LQ preview", "mpc": "MPC", "mpc_preview": "MPC with preview"}
 
 
 def controller_colour(name: str) -> str:
