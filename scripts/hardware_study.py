@@ -124,15 +124,26 @@ def evaluate(args) -> None:
 
 
 def robustness(args) -> None:
+    import pandas as pd
+
+    from suspensionlab.hardware import Hardware
     from suspensionlab.studies import onhardware as H
     from suspensionlab.studies import robustness as R
 
-    entries = [(e.label, e.system, e.params) for e in H.default_entries()
-               if e.system != "passive" and e.label != "LQR arena weights"]
     roads = ["case1", "case3", "case4"]  # the no-liftoff Cases of the paper
-    df = R.run(entries, roads, n=args.n, seed=0, hardware="ecu-1kHz", workers=args.workers,
-               progress=lambda i, n: print(f"\r{i}/{n}", end="", file=sys.stderr))
-    print(file=sys.stderr)
+    frames = []
+    for e in H.default_entries():
+        if e.system == "passive" or e.label == "LQR arena weights":
+            continue
+        # each entry on its own ECU: the robust NAC with its predictor, a preview controller
+        # with its preview sensor
+        hw = Hardware.ecu(1000.0, params=e.params, predictor=e.predictor, **e.hardware)
+        print(e.label, file=sys.stderr)
+        frames.append(R.run([(e.label, e.system, e.params)], roads, n=args.n, seed=0,
+                            hardware=hw, workers=args.workers,
+                            progress=lambda i, n: print(f"\r{i}/{n}", end="", file=sys.stderr)))
+        print(file=sys.stderr)
+    df = pd.concat(frames, ignore_index=True)
     df.to_csv(args.csv, index=False)
     print(R.summary(df).to_string(index=False, float_format=_g))
 

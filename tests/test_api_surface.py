@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 from matplotlib.figure import Figure  # noqa: E402
 
 from suspensionlab import simulate  # noqa: E402
+from suspensionlab.controllers.registry import is_builtin  # noqa: E402
 from suspensionlab.figures import plot_run, plt  # noqa: E402
 from suspensionlab.road.profile import case, from_samples  # noqa: E402
 from suspensionlab.sim.simulate import simulate_quarter  # noqa: E402
@@ -25,7 +26,8 @@ def test_simulate_docstring_lists_every_system_and_where_to_look():
     for fn in (simulate, simulate_quarter):
         doc = fn.__doc__
         head = doc[doc.index("system : str"):doc.index("case : int")]
-        for name in system_names():
+        # the package's own systems (a user's, registered by another test, cannot be listed)
+        for name in (n for n in system_names() if n == "passive" or is_builtin(n)):
             assert name in head, f"{fn.__name__}'s docstring does not list {name!r}"
         assert "system_names" in head and "docs/controllers.md" in head
 

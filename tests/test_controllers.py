@@ -118,9 +118,13 @@ def test_divergence_reports_time_and_state():
     # kappa_Rh = 200 (40 x the calibrated value) blows the loop up at the first landing
     with pytest.raises(SimulationError, match=r"diverged .*at t = 0\.5\d* s; state: xs="):
         simulate("nac", case=2, params={"kappa_Rh": 200.0}, max_steps=300_000)
+    # Case 2 needs ~37 000 steps; the up-front estimate (sim.checks, 2 x the stability
+    # limit) is 1.47e4: below it the run is refused before it starts, above it it stops
+    with pytest.raises(ValueError, match=r"needs at least 1\.47e\+04 steps .* max_steps = 8000"):
+        simulate("nac", case=2, max_steps=8_000)
     with pytest.raises(SimulationError,
-                       match=r"too many steps \(max_steps = 8000\) at t = .* s; state: xs="):
-        simulate("nac", case=2, max_steps=8_000)  # Case 2 needs ~37 000
+                       match=r"too many steps \(max_steps = 20000\) at t = .* s; state: xs="):
+        simulate("nac", case=2, max_steps=20_000)
     with pytest.raises(ValueError, match="Ct must be > 0"):
         simulate("nac", road=flat(), params={"Ct": 0.0})
 

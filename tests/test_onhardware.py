@@ -5,6 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from suspensionlab.hardware import Hardware
 from suspensionlab.model.params import Params
 from suspensionlab.studies import onhardware as H
 
@@ -69,3 +70,27 @@ def test_compare_gives_ratios_to_passive_on_the_same_road():
     assert p.aw_rms_vs_passive == 1.0 and p.tire_load_rms_vs_passive == 1.0
     assert q.aw_rms_vs_passive == pytest.approx(q.aw_rms / p.aw_rms)
     assert q.u_peak_sampled_mA <= 3.73 * (1 + 1e-9)  # the ECU's rated current
+
+
+def test_every_default_entry_builds_its_ecu_at_every_rate():
+    """The entries reproduce's hardware section runs: each one's ECU (its predictor, its
+    preview sensor) is a valid Hardware at every rate of the table, so the table is built
+    before any run (a preview dict once landed in ``predictor`` and crashed reproduce)."""
+    entries = H.default_entries()
+    assert {"lqr_preview", "mpc_preview"} <= {e.system for e in entries}
+    for e in entries:
+        for rate in H.RATES_HZ:
+            hw = Hardware.ecu(rate, params=e.params, predictor=e.predictor, **e.hardware)
+            assert hw.predictor == e.predictor
+            assert hw.preview_m == e.hardware.get("preview_m", 0.0)
+    with pytest.raises(TypeError, match="positional"):  # options by name only
+        H.Entry("x", "lqr_preview", Params(), {"preview_m": 5.0})
+    with pytest.raises(TypeError, match="predictor must be True or False"):
+        H.Entry("x", "lqr_preview", Params(), predictor={"preview_m": 5.0})
+
+
+def test_a_run_the_loop_refuses_is_a_row_not_a_crash():
+    e = H.Entry("LQ preview 25 m", "lqr_preview", Params(),
+                hardware={"preview_m": 25.0, "preview_speed_mps": 20.0})  # 1250 samples
+    row = H.run_one(e, "case1", Hardware.ecu(1000.0, params=Params(), **e.hardware), 0)
+    assert row["status"] == "refused" and "preview" in row["detail"]

@@ -181,3 +181,20 @@ def test_preview_options_are_checked():
     with pytest.raises(ValueError, match="designed for a 1000 Hz ECU"):
         simulate_sampled("lqr_preview", case=3, t_end=0.1, hardware="ecu-500Hz",
                          preview_m=2.0)
+
+
+def test_every_sampled_entry_point_refuses_a_design_at_another_rate():
+    """A design discretised for 1 kHz is refused at 500 Hz by simulate_sampled and by the
+    gym policy alike; the environments have no preview sensor and refuse one; the delay
+    predictor and the preview cannot be combined (the state would lead its road)."""
+    from suspensionlab.gym import ControllerPolicy
+    from suspensionlab.gym.quarter import QuarterCarEnv
+
+    with pytest.raises(ValueError, match="designed for a 1000 Hz ECU"):
+        simulate_sampled("mpc", case=3, t_end=0.1, hardware="ecu-500Hz")
+    with pytest.raises(ValueError, match="designed for a 1000 Hz ECU"):
+        ControllerPolicy("mpc", QuarterCarEnv(road="case3", hardware="ecu-500Hz"))
+    with pytest.raises(ValueError, match="no road preview sensor"):
+        QuarterCarEnv(road="case3", hardware=Hardware.ecu(1000.0, preview_m=5.0))
+    with pytest.raises(ValueError, match="predictor and preview_m cannot be combined"):
+        Hardware.ecu(1000.0, predictor=True, preview_m=5.0)

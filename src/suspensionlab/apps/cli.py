@@ -101,6 +101,7 @@ class _Group(TyperGroup):
         argv = list(sys.argv[1:] if args is None else args)
         ctx_name = next((a for a in argv if a in INTERRUPTED_NOTE), "")
         aborted = False
+        _INTERRUPT_SAID.clear()  # one invocation's record (a notebook or a test runs many)
         try:
             _refuse_flag_values(argv)
             rv = super().main(argv, prog_name, complete_var, standalone_mode=False, **extra)

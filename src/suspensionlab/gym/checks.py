@@ -145,3 +145,24 @@ def check_t_end(t_end: Any) -> float:
 
 
 __all__ = ["check_action", "check_can_step", "check_reset", "check_t_end", "MAX_T_END"]
+
+
+def check_no_preview(hardware: Any) -> None:
+    """Refuse a road preview sensor: the environments have none (the preview runs in
+    :func:`suspensionlab.sim.sampled.simulate_sampled`), and an option that would be ignored
+    is refused, as :class:`~suspensionlab.hardware.Hardware` does.
+
+    Parameters
+    ----------
+    hardware : Hardware
+        The environment's ECU.
+
+    Raises
+    ------
+    ValueError
+        ``preview_m`` > 0.
+    """
+    if getattr(hardware, "preview_m", 0.0) > 0:
+        raise ValueError(f"hardware.preview_m = {hardware.preview_m:g} m: the gym environments "
+                         "have no road preview sensor (it runs in simulate_sampled); give "
+                         "preview_m = 0")

@@ -61,7 +61,14 @@ from ..vehicle.fullcar import (
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
 from ..vehicle.road4 import full_road, parse_full_spec, split_wheels
 from ..vehicle.simulate import BODY_STATES, build_full_result, corner_names, get_full_system
-from .checks import MAX_T_END, check_action, check_can_step, check_reset, check_t_end
+from .checks import (
+    MAX_T_END,
+    check_action,
+    check_can_step,
+    check_no_preview,
+    check_reset,
+    check_t_end,
+)
 from .policies import ControllerPolicy, episode
 from .quarter import OBSERVATIONS, Reward
 
@@ -145,6 +152,7 @@ class FullCarEnv(gym.Env):
 
         self.params = resolve_fullcar_params(params)
         self.hardware = resolve_hardware(hardware, self.params.fl)
+        check_no_preview(self.hardware)
         if self.hardware.u_max_mA is None:
             raise ValueError("hardware.u_max_mA: an environment needs a current rating (the "
                              "action space is bounded)")

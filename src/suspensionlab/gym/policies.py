@@ -24,7 +24,7 @@ from ..model.layout import AP, pack
 from ..model.plant import N_PLANT
 from ..scoring.scores import scores
 from ..sim.checks import run_params
-from ..sim.sampled import controller_stepper
+from ..sim.sampled import check_design_rate, controller_stepper
 from ..sim.systems import get_system
 from .quarter import QuarterCarEnv
 
@@ -59,6 +59,7 @@ class ControllerPolicy:
         self.law = sysm.controller.law
         self._step = controller_stepper(self.law)
         self._p = sysm.pack(self.design)
+        check_design_rate(sysm.name, self._p, float(env.hardware.rate_hz))
         hw = env.hardware.model_copy(update={"estimator": "kalman"})
         self._kf = _est.design(self.design, hw).packed()
         self._x0 = sysm.initial_state(self.design)[N_PLANT:].copy()

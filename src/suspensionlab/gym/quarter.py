@@ -49,7 +49,14 @@ from ..sim.results import SolverStats
 from ..sim.sampled import OPEN_LOOP, open_loop_rhs, resolve_hardware
 from ..sim.simulate import build_result
 from ..sim.systems import PLANT_STATES, plant_scale
-from .checks import MAX_T_END, check_action, check_can_step, check_reset, check_t_end
+from .checks import (
+    MAX_T_END,
+    check_action,
+    check_can_step,
+    check_no_preview,
+    check_reset,
+    check_t_end,
+)
 
 OBSERVATIONS = ("ST", "as", "au", "PL")
 
@@ -172,6 +179,7 @@ class QuarterCarEnv(gym.Env):
 
         self.params = resolve_params(params)
         self.hardware = resolve_hardware(hardware, self.params)
+        check_no_preview(self.hardware)
         if self.hardware.u_max_mA is None:
             raise ValueError("hardware.u_max_mA: an environment needs a current rating (the "
                              "action space is bounded)")

@@ -182,6 +182,10 @@ class Hardware(BaseModel):
                              "estimator does not read: give estimator='kalman', or drop them")
         if self.dac_bits is not None and self.u_max_mA is None:
             raise ValueError("dac_bits needs u_max_mA: the current DAC spans +-u_max_mA")
+        if self.predictor and self.preview_m > 0:
+            raise ValueError("predictor and preview_m cannot be combined: the predictor "
+                             "advances the state by the delay while the preview is read at "
+                             "the current sample; use one of them")
         if self.predictor and self.delay_samples == 0:
             raise ValueError("predictor compensates the computation delay: it needs "
                              "delay_samples >= 1 (got 0)")

@@ -8,7 +8,8 @@ scheduler and the workers are subclasses whose HTTP server is created but never 
 the only sockets are the Dask comms (scheduler, workers, nannies) on 127.0.0.1.
 
 The cluster is also quiet and leaves nothing behind: its workers ignore Ctrl-C (the driver
-handles it: :mod:`.interrupt`), they get time to shut down before a nanny would kill them
+handles it: :mod:`suspensionlab.infra.interrupt`), they get time to shut down before a
+nanny would kill them
 (distributed's 4-s default logs "Worker process still alive after 4.0 seconds, killing" on a
 loaded machine), and their scratch space is a private temporary folder removed on close
 (not ``$TMPDIR/dask-scratch-space``).

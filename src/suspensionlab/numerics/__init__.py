@@ -3,7 +3,8 @@
 - :mod:`.jit`: Numba compilation, the source-hashed on-disk cache, :func:`~.jit.specialise`;
 - :mod:`.engine`: adaptive Dormand-Prince 5(4) and fixed-step RK4;
 - :mod:`.rosenbrock`: the L-stable Rosenbrock-W method ROS34PW2 and the switching ``auto``;
-- :mod:`.interrupt`: Ctrl-C inside a compiled run (the kernel returns with the time reached).
+- :mod:`suspensionlab.numerics.interrupt`: Ctrl-C inside a compiled run (the kernel returns
+  with the time reached).
 
 Imports: nothing of the package.
 """

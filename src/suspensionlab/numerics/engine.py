@@ -6,7 +6,8 @@ limits its step to ``max_step`` (a bump that starts from rest is otherwise stepp
 rest the error estimate is zero) and writes the state on the user's uniform output grid
 through the Dormand-Prince continuous extension (4th order). The status codes are:
 0 finished, 1 non-finite or diverged state (beyond ``xlim``), 2 step size underflow,
-3 too many steps, 4 interrupted (the optional ``stop`` flag, :mod:`.interrupt`).
+3 too many steps, 4 interrupted (the optional ``stop`` flag,
+:mod:`suspensionlab.numerics.interrupt`).
 """
 
 from __future__ import annotations

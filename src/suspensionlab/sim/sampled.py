@@ -437,6 +437,32 @@ def limit_cycle_threshold_mA(u_max_mA: float | None) -> float:
     return min(LIMIT_CYCLE_THRESHOLD_MA, LIMIT_CYCLE_SHARE_OF_RATING * float(u_max_mA))
 
 
+def check_design_rate(name: str, p_ctrl: np.ndarray, rate_hz: float) -> None:
+    """Refuse a sampled-data design (the preview LQR, the MPCs: docs/predictive.md) run at
+    another rate than the one it was discretised for.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name (for the message).
+    p_ctrl : ndarray
+        Its packed parameter vector (the design rate at ``layout.PV_RATE``; 0: a continuous
+        design, which runs at any rate).
+    rate_hz : float
+        The loop's rate, Hz.
+
+    Raises
+    ------
+    ValueError
+        The rates differ.
+    """
+    if p_ctrl.shape[0] >= N_P_PV and p_ctrl[PV_RATE] > 0.0 and abs(
+            p_ctrl[PV_RATE] - rate_hz) > 1e-9 * rate_hz:
+        raise ValueError(f"{name} is designed for a {p_ctrl[PV_RATE]:g} Hz ECU and the "
+                         f"loop runs at rate_hz = {rate_hz:g} Hz: set its design rate gain "
+                         f"to {rate_hz:g} (docs/predictive.md)")
+
+
 def resolve_hardware(hardware, prm: Params, **keywords) -> Hardware:
     """The Hardware of a run: the profile or object given, with the keywords that are not
     None applied over it.
@@ -638,11 +664,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         hw = Hardware(**{**hw_info, "u_max_mA": limit})
     p_ctrl = sysm.pack(design)
     pvh = pack_preview(hw)
-    if p_ctrl.shape[0] >= N_P_PV and p_ctrl[PV_RATE] > 0.0 and abs(
-            p_ctrl[PV_RATE] - rate) > 1e-9 * rate:
-        raise ValueError(f"{sysm.name} is designed for a {p_ctrl[PV_RATE]:g} Hz ECU and the "
-                         f"loop runs at rate_hz = {rate:g} Hz: set its design rate gain "
-                         f"to {rate:g} (docs/predictive.md)")
+    check_design_rate(sysm.name, p_ctrl, rate)
     p_plant = pack(plant_prm.replace(u_max_mA=limit) if limit != plant_prm.u_max_mA
                    else plant_prm)
     kfd = (_est.design(design, hw) if hw.estimator == "kalman" else _est.no_filter(design, hw))

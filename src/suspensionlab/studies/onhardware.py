@@ -68,8 +68,17 @@ class Entry:
     label: str
     system: str
     params: Params
-    predictor: bool = False
-    hardware: dict = field(default_factory=dict)
+    # keyword-only: a positional options dict once landed in ``predictor``
+    predictor: bool = field(default=False, kw_only=True)
+    hardware: dict = field(default_factory=dict, kw_only=True)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.predictor, bool):
+            raise TypeError(f"Entry {self.label!r}: predictor must be True or False "
+                            f"(got {type(self.predictor).__name__})")
+        if not isinstance(self.hardware, dict):
+            raise TypeError(f"Entry {self.label!r}: hardware must be a dict of Hardware "
+                            f"fields (got {type(self.hardware).__name__})")
 
 
 def default_entries() -> list[Entry]:
@@ -88,9 +97,9 @@ def default_entries() -> list[Entry]:
         out.append(Entry("LQR lqr-1kHz", "lqr", presets.load("lqr-1kHz")))
     out.append(Entry("LQR arena weights", "lqr", Params()))
     # the predictive controllers (docs/predictive.md); the preview at 0.25 s x 20 m/s
-    out.append(Entry("LQ preview 0.25 s", "lqr_preview", Params(), PREVIEW))
+    out.append(Entry("LQ preview 0.25 s", "lqr_preview", Params(), hardware=PREVIEW))
     out.append(Entry("MPC", "mpc", Params()))
-    out.append(Entry("MPC preview 0.25 s", "mpc_preview", Params(), PREVIEW))
+    out.append(Entry("MPC preview 0.25 s", "mpc_preview", Params(), hardware=PREVIEW))
     return out
 
 
@@ -144,8 +153,11 @@ def run_one(entry: Entry, road: str, hardware: Hardware, seed: int = 0) -> dict[
             warnings.simplefilter("ignore", RuntimeWarning)  # the verdict is in the row
             res = simulate_sampled(entry.system, road=rd, t_end=_t_end(road),
                                    params=entry.params, hardware=hardware, seed=seed)
-    except SimulationError as exc:
-        row.update(status="diverged", detail=str(exc)[:200], limit_cycle=math.nan,
+    except (SimulationError, ValueError, TypeError) as exc:
+        # a run the loop refuses (a preview longer than the controller takes at this rate)
+        # is a row that says why, as in compare, not a crash of the whole table
+        row.update(status="diverged" if isinstance(exc, SimulationError) else "refused",
+                   detail=str(exc)[:200], limit_cycle=math.nan,
                    lc_assessed=False, lc_rms_mA=math.nan, lc_threshold_mA=math.nan,
                    u_peak_sampled_mA=math.nan, u_cmd_peak_mA=math.nan, st_min=math.nan,
                    st_max=math.nan, **empty_scores())
