@@ -27,7 +27,7 @@ def go(t_end):
     if what == "batch":
         return simulate_batch("nac", [{}, {"ms": 300.0}], case=2, t_end=t_end, dt_out=1e-2,
                               max_steps=10**7, threads=1)
-    return simulate_sampled("nac", case=2, t_end=t_end, hardware="ecu-1kHz")
+    return simulate_sampled("nac", case=2, t_end=t_end, hardware="ecu-1kHz", dt_out=1e-2)
 go(0.01)
 print("go", flush=True)
 try:
@@ -57,7 +57,9 @@ def _interrupt(args: list[str], delay_s: float = 2.0) -> subprocess.CompletedPro
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
-@pytest.mark.parametrize("what, t_end", [("quarter", 600.0), ("sampled", 200.0),
+# long enough to be running 2 s after "go" on a fast machine (the ECU loop: ~0.1 s per
+# 10 simulated s on an idle core)
+@pytest.mark.parametrize("what, t_end", [("quarter", 600.0), ("sampled", 3000.0),
                                          ("batch", 600.0)])
 def test_ctrl_c_stops_a_compiled_run_with_the_time_reached(what, t_end):
     res = _interrupt(["-c", WARM_AND_GO, what, str(t_end)])
