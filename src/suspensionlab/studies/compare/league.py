@@ -582,7 +582,10 @@ def write_league(df, out: str | Path, params=None,
     figs = relative_figures(lg, rt)
     figs["comfort_vs_holding"] = (fig_comfort_vs_holding, (lg, rt))
     iso = [r for r in dict.fromkeys(df.road) if r.lower().startswith("iso")]
-    gains = ({c: g for c, g in df[df.budget == df.budget.iloc[0]].groupby("controller")[
+    # the spectra run the ideal budget: the gains of the ideal rows (a rated-only league: its
+    # rated gains, which the spectra then run with the valve unlimited)
+    spec_budget = "ideal" if (df.budget == "ideal").any() else df.budget.iloc[0]
+    gains = ({c: g for c, g in df[df.budget == spec_budget].groupby("controller")[
         "gains"].first().items() if g != "hand"} if "gains" in df else {})
     # a league is replaced as a whole or not at all: built in a temporary sibling, swapped in
     with outdir.command_output(out, "compare", whole=True) as out, \
