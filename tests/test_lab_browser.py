@@ -214,3 +214,15 @@ def test_two_sessions_at_once_do_not_mix(browser, server):
     assert _score(a, "skyhook", "aw_rms") != _score(b, "skyhook", "aw_rms")
     a.context.close()
     b.context.close()
+
+
+def test_the_paper_view_draws_each_figure_beside_its_case(browser, server):
+    page, errors = _page(browser, server)
+    page.locator(".lab-tabs .bk-tab", has_text="Paper").click()
+    page.locator(".lab-paper-case3 button").click()
+    for num in (14, 15):  # Case 3's figures, drawn from the runs the button made
+        page.locator(f".lab-paper-figs3 .lab-paper-fig{num} img").wait_for(
+            timeout=RUN_TIMEOUT_MS)
+    assert "Paper's Figure 14 (Case 3" in page.locator(".lab-paper-figs3").inner_text()
+    assert errors == []
+    page.context.close()

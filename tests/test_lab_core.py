@@ -144,3 +144,25 @@ def test_the_hardware_loop_and_the_full_car_run_through_the_library():
     full, err = core.validate({"vehicle": "full", "road": "case1", "t_end": "0.3"})
     res, sc, status = cache.get(full, "skyhook_modal")
     assert status == "ok" and "ST_fl" in res.columns and math.isfinite(sc["aw_rms"])
+
+
+def test_the_paper_views_figures_are_drawn_from_the_runs_of_the_case_button():
+    setup, err = core.paper_setup(1, {"params": "default"})
+    assert err == {} and setup.controllers == core.PAPER_SYSTEMS and setup.t_end == 3.0
+    cache, figs = core.RunCache(), core.FigureCache()
+    runs = {s: cache.get(setup, s)[0] for s in setup.controllers}
+    # the lab's runs are the report's runs of Case 1 (suspensionlab reproduce)
+    report = {s: simulate(s, case=1, dt_out=1e-3) for s in core.PAPER_SYSTEMS}
+    for s in core.PAPER_SYSTEMS:
+        assert (runs[s].xs == report[s].xs).all() and (runs[s].ST == report[s].ST).all()
+    png, caption = figs.get(setup, 8, 1, runs)
+    assert png.startswith(b"\x89PNG") and "Figure 8" in caption and "Case 1" in caption
+    assert png == core.paper_figure(8, 1, report)[0]  # same data, same figure
+    assert figs.get(setup, 8, 1, {}) == (png, caption)  # cached by input: not drawn again
+    other = dict(runs, nac=runs["annc"])
+    assert core.paper_figure(8, 1, other)[0] != png  # the figure shows its runs' data
+    assert [n for n, _ in core.PAPER_FIGURES[1]] == [5, 6, 7, 8, 9]
+    with pytest.raises(ValueError, match="Figures 10, 11, 13; got 8"):
+        core.paper_figure(8, 2, runs)
+    with pytest.raises(ValueError, match="case must be one of 1, 2, 3, 4"):
+        core.paper_setup(True)

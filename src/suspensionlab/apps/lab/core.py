@@ -10,6 +10,7 @@ controller registry), so a change there flows into the lab.
 from __future__ import annotations
 
 import hashlib
+import io
 import math
 import os
 import tempfile
@@ -26,6 +27,7 @@ from pydantic import ValidationError
 from ... import presets
 from ...api import simulate
 from ...controllers import registry
+from ...figures import run as paper_figs
 from ...hardware.options import Hardware
 from ...infra.checks import check_choice, check_int, check_range, one_line
 from ...model.gains import declared
@@ -45,7 +47,8 @@ from ...vehicle.simulate import SYSTEM_NAMES
 __all__ = ["QUERY_KEYS", "DEFAULTS", "Setup", "LeagueCancelled", "LeagueJob", "RunCache",
            "validate", "to_query", "from_query", "road_from_upload", "run_scores",
            "gain_fields", "controller_names", "python_command", "cli_command", "MAX_UPLOAD_BYTES",
-           "CSV_ROAD", "split_overrides", "SCORES_SHOWN", "params_toml", "finite"]
+           "CSV_ROAD", "split_overrides", "SCORES_SHOWN", "params_toml", "finite",
+           "PAPER_FIGURES", "PAPER_SYSTEMS", "paper_setup", "paper_figure", "FigureCache"]
 
 #: The URL query keys (a contract, docs/lab.md): every state of the page is in them.
 QUERY_KEYS = ("vehicle", "road", "ctrl", "params", "set", "budget", "t_end", "hw", "hw_rate",
@@ -69,6 +72,19 @@ CORNERS = ("fl", "fr", "rl", "rr")
 SCORES_SHOWN = SCORE_KEYS
 #: a run of the lab lasts at most this long (s): the arena's own limit
 MAX_T_END = 600.0
+#: the systems the paper compares on each Case
+PAPER_SYSTEMS = ("passive", "annc", "nac")
+#: the paper's result figures each Case reproduces: (figure number, what it shows), drawn
+#: by :mod:`suspensionlab.figures.run` as ``suspensionlab reproduce`` draws them. Figures 1-4
+#: are diagrams; Figure 12 is the frequency sweep (90 runs), not a Case: the report draws it.
+PAPER_FIGURES: dict[int, tuple[tuple[int, str], ...]] = {
+    1: ((5, "tracking position"), (6, "tracking velocity"), (7, "tire force"),
+        (8, "sprung-mass position"), (9, "suspension travel")),
+    2: ((10, "tire force"), (11, "sprung-mass position"), (13, "suspension travel")),
+    3: ((14, "sprung-mass position"), (15, "suspension travel")),
+    4: ((16, "sprung-mass position"), (17, "suspension travel")),
+}
+_FIGURE_LOCK = threading.Lock()  # pyplot's state is global: one figure drawn at a time
 
 
 def controller_names(vehicle: str = "quarter") -> tuple[str, ...]:
@@ -617,3 +633,108 @@ def finite(v: float) -> bool:
     """
     return isinstance(v, float) and math.isfinite(v)
 
+
+
+def _paper_case(case: Any) -> int:
+    if isinstance(case, bool) or case not in PAPER_FIGURES:
+        raise ValueError(f"case must be one of 1, 2, 3, 4 (got {case!r})")
+    return int(case)
+
+
+def paper_setup(case: int, fields: Mapping[str, str] | None = None) -> tuple[Setup | None,
+                                                                               dict[str, str]]:
+    """The set-up of the paper's Case ``case`` with the three systems it compares
+    (:data:`PAPER_SYSTEMS`), the other fields as given (parameters, budget): what the Paper
+    view's button runs, checked by :func:`validate`.
+
+    Parameters
+    ----------
+    case : int
+        The paper's Case, 1-4.
+    fields : mapping of str to str, optional
+        The page's other fields (default: :data:`DEFAULTS`).
+    """
+    case = _paper_case(case)
+    return validate({**(fields or {}), "vehicle": "quarter", "road": f"case{case}",
+                     "ctrl": ",".join(PAPER_SYSTEMS), "t_end": "", "hw": "off"})
+
+
+def paper_figure(number: int, case: int, runs: Mapping[str, Any]) -> tuple[bytes, str]:
+    """The reproduction of the paper's Figure ``number`` drawn from the runs of Case
+    ``case`` (the Results of :data:`PAPER_SYSTEMS`, keyed by system), as a PNG and its
+    caption naming the paper's figure.
+
+    Parameters
+    ----------
+    number : int
+        A figure of ``PAPER_FIGURES[case]``.
+    case : int
+        The paper's Case the runs are of.
+    runs : mapping of str to Result
+        The quarter-car runs of passive, ANNC and NAC on that Case.
+    """
+    shows = dict(PAPER_FIGURES[_paper_case(case)])
+    if number not in shows:
+        raise ValueError(f"figure: Case {case} reproduces the paper's Figures "
+                         f"{', '.join(map(str, shows))}; got {number!r}")
+    by_case = {(s, case): runs[s] for s in PAPER_SYSTEMS}
+    with _FIGURE_LOCK:
+        if number in (5, 6):
+            fig = paper_figs.fig_tracking(runs["nac"], "position" if number == 5 else "velocity")
+        elif number in (7, 10):
+            fig = paper_figs.fig_tire_force(by_case, case)
+        elif "position" in shows[number]:
+            fig = paper_figs.fig_position(by_case, case)
+        else:
+            fig = paper_figs.fig_travel(by_case, case)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+        paper_figs.plt.close(fig)
+    who = "NAC" if number in (5, 6) else "passive, ANNC and NAC"
+    caption = (f"Paper's Figure {number} (Case {case}, {shows[number]}, {who}): the "
+               f"reproduction's, drawn from the runs of this Case's button.")
+    return buf.getvalue(), caption
+
+
+class FigureCache:
+    """The Paper view's figures, by input (the runs' set-up key and the figure number):
+    drawn once per set-up, shared by the sessions of one server. Bounded.
+
+    Parameters
+    ----------
+    size : int
+        The most figures kept.
+    """
+
+    def __init__(self, size: int = 64) -> None:
+        self._d: OrderedDict[tuple, tuple[bytes, str]] = OrderedDict()
+        self._lock = threading.Lock()
+        self.size = size
+
+    def get(self, setup: Setup, number: int, case: int,
+            runs: Mapping[str, Any]) -> tuple[bytes, str]:
+        """The PNG and caption of :func:`paper_figure`, drawn only if not already drawn for
+        this set-up.
+
+        Parameters
+        ----------
+        setup : Setup
+            The set-up the runs are of (its key is the cache key).
+        number : int
+            The paper's figure number.
+        case : int
+            The paper's Case.
+        runs : mapping of str to Result
+            The runs of :data:`PAPER_SYSTEMS` on that set-up.
+        """
+        key = (*setup.key, number)
+        with self._lock:
+            if key in self._d:
+                self._d.move_to_end(key)
+                return self._d[key]
+        entry = paper_figure(number, case, runs)
+        with self._lock:
+            self._d[key] = entry
+            while len(self._d) > self.size:
+                self._d.popitem(last=False)
+        return entry

@@ -27,10 +27,12 @@ from ...scoring.scores import SCORE_LABELS, SCORE_UNITS
 from ...studies.compare.league import relative_to_passive
 from . import core
 
-__all__ = ["LabPage", "EXECUTOR", "CACHE", "build"]
+__all__ = ["LabPage", "EXECUTOR", "CACHE", "FIGURES", "build"]
 
 #: the runs of every session of this server (immutable entries, keyed by input)
 CACHE = core.RunCache()
+#: the Paper view's figures, drawn from those runs (by input)
+FIGURES = core.FigureCache()
 #: where the runs and leagues compute (off the event loop)
 EXECUTOR = ThreadPoolExecutor(max_workers=2, thread_name_prefix="suspensionlab-lab")
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
@@ -691,24 +693,56 @@ class LabPage:
                 encoding="utf-8")
         except (FileNotFoundError, ModuleNotFoundError, OSError):
             text = "The claims table ships with the package (docs/claims.md); not found."
-        buttons = []
-        for n in (1, 2, 3, 4):
+        cases = []
+        self.paper_figs: dict[int, Any] = {}
+        for n in core.PAPER_FIGURES:
             b = pn.widgets.Button(name=f"run Case {n}: passive, ANNC, NAC",
                                   css_classes=[f"lab-paper-case{n}"])
-            b.on_click(lambda e, n=n: self._paper_case(n))
-            buttons.append(b)
-        return pn.Column("The paper's Cases 1-4 (its Figures 4-11) run with the same three "
-                         "systems it compares; the Run view then shows them beside each other.",
-                         pn.Row(*buttons), pn.pane.Markdown(text, sizing_mode="stretch_width"),
+            b.on_click(self._paper_handler(n))
+            nums = ", ".join(str(k) for k, _ in core.PAPER_FIGURES[n])
+            self.paper_figs[n] = pn.FlexBox(css_classes=[f"lab-paper-figs{n}"],
+                                            sizing_mode="stretch_width")
+            cases.append(pn.Column(pn.Row(b, pn.pane.Markdown(f"the paper's Figures {nums}")),
+                                   self.paper_figs[n], sizing_mode="stretch_width"))
+        return pn.Column("The paper's Cases 1-4 run with the same three systems it compares; "
+                         "each button draws the reproduction's figures from its runs (the "
+                         "paper's own figures are not redistributed), and the Run view shows "
+                         "the runs beside each other. Figure 12 (the frequency sweep) is in "
+                         "the `suspensionlab reproduce` report.",
+                         *cases, pn.pane.Markdown(text, sizing_mode="stretch_width"),
                          sizing_mode="stretch_width")
 
+    def _paper_handler(self, n: int):
+        # a coroutine function itself (a lambda returning a coroutine is never awaited)
+        async def handler(event: Any = None) -> None:
+            await self._paper_case(n)
+        return handler
+
     async def _paper_case(self, n: int) -> None:
+        pn = self.pn
+        self.vehicle.value = "quarter"  # the paper's car (resets the controller list)
         self.road_kind.value = "case"
         self.case_n.value = str(n)
-        self.ctrl.value = ["passive", "annc", "nac"]
-        self.tabs.active = 0
+        self.ctrl.value = list(core.PAPER_SYSTEMS)
         await self._on_run()
-
+        setup = self.setup
+        runs = {c: r[0] for c, r in self._ok_runs().items()}
+        if setup is None or setup.vehicle != "quarter" or setup.hardware is not None or \
+                setup.road_key != f"case{n}" or set(runs) != set(core.PAPER_SYSTEMS):
+            why = "; ".join(f"{c}: {r[2]}" for c, r in self.runs.items() if r[2] != "ok")
+            self.paper_figs[n].objects = [pn.pane.HTML(
+                '<span class="lab-paper-none" style="color:#b00020">the paper\'s figures '
+                "are drawn for the quarter car without the hardware loop, from ok runs of "
+                f"passive, ANNC and NAC{html.escape('; ' + why) if why else ''}</span>")]
+            return
+        loop = asyncio.get_running_loop()
+        figs = await asyncio.gather(*[loop.run_in_executor(EXECUTOR, FIGURES.get, setup, k, n,
+                                                           runs)
+                                      for k, _ in core.PAPER_FIGURES[n]])
+        self.paper_figs[n].objects = [
+            pn.Column(pn.pane.PNG(png, width=520, css_classes=[f"lab-paper-fig{k}"]),
+                      pn.pane.Markdown(cap, width=520))
+            for (k, _), (png, cap) in zip(core.PAPER_FIGURES[n], figs)]
 
 
 def build() -> Any:
