@@ -13,7 +13,8 @@ Starts ``suspensionlab lab --port 0`` in a fresh process, drives it with Debian'
   10-s ISO 8608 road (``iso:C@20:len=200``);
 - the default league (``compare``'s defaults: 8 controllers, 6 roads, 2 budgets) from
   pressing "Run league" to its bars drawn, twice (the first compiles the controllers that
-  have not run yet).
+  have not run yet);
+- the Paper view: press "run Case 1" to the reproduction's Figures 5-9 drawn under it.
 
 With ``--screenshots DIR`` it writes lab_run.png, lab_schematic.png, lab_league.png,
 lab_paper.png and lab_bad_input.png there (docs/lab.md shows them).
@@ -124,9 +125,13 @@ def main() -> None:
                           f" press to bars: {time.perf_counter() - t0:.2f} s")
                 if a.screenshots:
                     page.screenshot(path=str(a.screenshots / "lab_league.png"))
+            page.locator(".lab-tabs .bk-tab", has_text="Paper").click()
+            t0 = time.perf_counter()
+            page.locator(".lab-paper-case1 button").click()
+            page.locator(".lab-paper-figs1 .lab-paper-fig9 img").wait_for(timeout=LONG)
+            print(f"Paper view, Case 1 (passive, ANNC, NAC; Figures 5-9), press to figures: "
+                  f"{time.perf_counter() - t0:.2f} s")
             if a.screenshots:
-                page.locator(".lab-tabs .bk-tab", has_text="Paper").click()
-                page.locator(".lab-paper-case1").wait_for(timeout=LONG)
                 page.wait_for_timeout(1500)
                 page.screenshot(path=str(a.screenshots / "lab_paper.png"))
                 page.locator(".lab-tabs .bk-tab", has_text="Run").click()
