@@ -223,6 +223,7 @@ def test_the_paper_view_draws_each_figure_beside_its_case(browser, server):
     for num in (14, 15):  # Case 3's figures, drawn from the runs the button made
         page.locator(f".lab-paper-figs3 .lab-paper-fig{num} img").wait_for(
             timeout=RUN_TIMEOUT_MS)
-    assert "Paper's Figure 14 (Case 3" in page.locator(".lab-paper-figs3").inner_text()
+    page.locator(".lab-paper-figs3").get_by_text("Paper's Figure 14 (Case 3").wait_for(
+        timeout=10_000)
     assert errors == []
     page.context.close()
