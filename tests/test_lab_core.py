@@ -166,3 +166,19 @@ def test_the_paper_views_figures_are_drawn_from_the_runs_of_the_case_button():
         core.paper_figure(8, 2, runs)
     with pytest.raises(ValueError, match="case must be one of 1, 2, 3, 4"):
         core.paper_setup(True)
+
+
+def test_realistic_noise_runs_through_the_kalman_filter_and_the_cli_line_runs_the_pages_gains():
+    """Review findings: noisy sensors need the Kalman estimator (Hardware refuses noise with
+    the ideal one), in the page and in the Python it shows; the equivalent compare line runs
+    the gains on the page (--gains hand), not the league's tuned presets."""
+    fields = {**core.DEFAULTS, "road": "case3", "ctrl": "lqr", "t_end": "0.5", "hw": "on",
+              "hw_rate": "1000", "hw_delay": "1", "hw_umax": "3.73", "hw_noise": "realistic"}
+    setup, errors = core.validate(fields)
+    assert errors == {}, errors
+    assert setup.hardware.estimator == "kalman" and setup.hardware.noise is not None
+    assert "'estimator': 'kalman'" in core.python_command(fields)
+    assert core.cli_command(fields).endswith("--gains hand")
+    r = CliRunner().invoke(cli.app, core.cli_command(
+        {**fields, "hw": "off", "t_end": ""}).split()[1:] + ["--workers", "1"])
+    assert r.exit_code == 0, r.output

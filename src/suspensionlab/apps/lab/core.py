@@ -305,6 +305,8 @@ def validate(fields: Mapping[str, str], upload: tuple[str, Road] | None = None
         try:
             kw["noise"] = {"off": None, "realistic": "realistic"}[
                 check_choice("hw_noise", f["hw_noise"], ("off", "realistic"))]
+            if kw["noise"] is not None:  # noisy sensors are read through the Kalman filter
+                kw["estimator"] = "kalman"
         except ValueError as exc:
             err["hw_noise"] = _message(exc)
         if vehicle == "full":
@@ -562,6 +564,7 @@ def python_command(fields: Mapping[str, str]) -> str:
                 hw["u_max_mA"] = f["hw_umax"]
             if f["hw_noise"] != "off":
                 hw["noise"] = f["hw_noise"]
+                hw["estimator"] = "kalman"
             lines.append("from suspensionlab.sim.sampled import simulate_sampled")
             lines.append(f"res_{c} = simulate_sampled({c!r}, road=rd, t_end={t}, params=prm, "
                          f"dt_out=1e-3, hardware={hw!r})")
@@ -581,8 +584,9 @@ def cli_command(fields: Mapping[str, str]) -> str:
     """
     f = {**DEFAULTS, **fields}
     road = "ROAD.csv" if f["road"] == CSV_ROAD else f["road"]
+    # --gains hand: the lab runs the gains on the page, not the league's tuned presets
     parts = ["suspensionlab compare", f"--controllers {f['ctrl']}", f"--roads {road}",
-             f"--budgets {f['budget']}"]
+             f"--budgets {f['budget']}", "--gains hand"]
     if f["vehicle"] != "quarter":
         parts.append(f"--vehicle {f['vehicle']}")
     if f["params"] not in ("", "default"):
