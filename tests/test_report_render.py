@@ -184,7 +184,7 @@ def test_model_sections_cited_by_the_code_exist():
 def test_errata_e1_says_what_the_printed_vt_does():
     e1 = R.packaged_doc("errata").split('<a id="e2">')[0].split('<a id="e1">')[1]
     assert "stays selectable" not in e1
-    for words in ("accepted", "refused before it starts", "7.36e10 steps", "max_steps",
+    for words in ("accepted", "refused before it starts", "1.47e11 steps", "max_steps",
                   "passive suspension does not use Vt"):
         assert words in " ".join(e1.split()), words
 

@@ -37,7 +37,7 @@ from ..model.layout import N_P_PV, PV0, PV_MAX, PV_N, PV_RATE, pack
 from ..model.params import ParameterError, Params
 from ..numerics.jit import jit
 from .base import Controller, Law
-from .lqr import MEASURES, linear_model
+from .lqr import MEASURES, METHOD, linear_model
 from .registry import register
 
 NAME = "lqr_preview"
@@ -179,7 +179,7 @@ def preview_design(prm: Params, accel_max: float, travel_max: float, tire_max: f
     Ad, Bd, Ed = discretise(prm, ts)
     Qd, Rd = sampled_weights(prm, accel_max, travel_max, tire_max, u_ref_mA, ts)
     try:
-        K, P, _ = control.dlqr(Ad, Bd[:, None], Qd, np.array([[Rd]]))
+        K, P, _ = control.dlqr(Ad, Bd[:, None], Qd, np.array([[Rd]]), method=METHOD)
     except Exception as exc:  # noqa: BLE001 - a failed Riccati solve is one sentence
         raise ParameterError(f"{who}: no discrete LQ design for these parameters "
                              f"({type(exc).__name__}: {str(exc).splitlines()[0][:160]})"
