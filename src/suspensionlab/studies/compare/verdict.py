@@ -113,7 +113,11 @@ def ratio_table(df, rating_mA: float | None = None):
                                "runs": len(g), "finished": len(ok), "seeds": g.seed.nunique()}
         for k in RATIO_KEYS:
             den = np.array([base[k].get((road, budget, s), np.nan) for s in ok.seed], float)
-            r = ok[k].to_numpy(dtype=float) / den
+            # a score passive does not have (0, e.g. no time in the air on a short road) has
+            # no ratio: NaN, which the interval and the ranking skip, rather than inf
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = ok[k].to_numpy(dtype=float) / den
+            r[~np.isfinite(r)] = np.nan
             row[f"{k}_ratio"], row[f"{k}_lo"], row[f"{k}_hi"] = _interval(r)
         for k in ABSOLUTE_KEYS:
             row[k] = float(ok[k].mean()) if len(ok) else math.nan
