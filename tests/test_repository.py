@@ -72,3 +72,17 @@ def test_command_outputs_in_a_checkout_are_ignored_by_git(path):
         pytest.skip("not a git checkout")
     r = subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT)
     assert r.returncode == 0, f"{path} is not ignored by .gitignore"
+
+
+def test_no_downloaded_distribution_is_tracked():
+    """Dependencies are installed from PyPI, never vendored: a `pip download` left in the
+    checkout once put 17 wheels of cffconvert's dependencies into a commit."""
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                             check=True).stdout.split()
+    bundled = [p for p in tracked if p.endswith((".whl", ".tar.gz", ".zip", ".egg"))]
+    assert bundled == [], f"distributions tracked by git: {bundled}"
+    r = subprocess.run(["git", "check-ignore", "-q", "six-1.17.0-py2.py3-none-any.whl"],
+                       cwd=ROOT)
+    assert r.returncode == 0, "*.whl is not ignored by .gitignore"
