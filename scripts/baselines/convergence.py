@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-CHECKPOINTS = (20, 40, 60, 80, 100, 150, 200, 250, 300)
+CHECKPOINTS = (20, 40, 60, 80, 100, 150, 200, 250, 300, 400, 500, 600)
 
 
 def best_after(df: pd.DataFrame, n: int, holding: bool) -> float:
