@@ -197,8 +197,9 @@ def test_issue20_api_names():
     assert issubclass(SimulationInterrupted, KeyboardInterrupt)
     assert SimulationInterrupted("x", 1.0, 2.0, {}).status == "interrupted"
     assert INTERRUPTED == 4 and interrupt.new_flag().tolist() == [0]
-    assert callable(interrupt.call) and set(WARM_GROUPS) == {"closed_loop", "passive",
-                                                             "hardware"}
+    assert callable(interrupt.call) and {"closed_loop", "passive", "hardware", "ecu_nac",
+                                         "ecu_lqr", "ecu_lqr_preview", "ecu_mpc",
+                                         "ecu_mpc_preview"} <= set(WARM_GROUPS)
     assert warm_up(("passive",)) == ("passive",)
 
 

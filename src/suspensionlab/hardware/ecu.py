@@ -152,7 +152,8 @@ def kalman_predict(z, f, kf):
         for j in range(N_EST):
             s += kf[K_AD + i * N_EST + j] * z[j]
         zn[i] = s
-    z[:] = zn
+    for i in range(N_EST):  # not z[:] = zn: that compiles NumPy's shape-mismatch error
+        z[i] = zn[i]
 
 
 @jit

@@ -129,7 +129,8 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
-    out[0] = x0
+    for i in range(n):  # not out[0] = x0: a row assignment compiles a shape-mismatch error
+        out[0, i] = x0[i]
     stats = np.zeros(3, dtype=np.int64)  # accepted steps, rejected steps, rhs evaluations
     wk = np.empty(n_work)
     x = x0.copy()
@@ -205,7 +206,8 @@ def _dopri5(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             if h < h_min:
                 return out[:i_out], UNDERFLOW, t, x, stats
     while i_out < n_out:  # grid points that coincide with t_end
-        out[i_out] = x
+        for i in range(n):
+            out[i_out, i] = x[i]
         i_out += 1
     return out, OK, t, x, stats
 
@@ -216,7 +218,8 @@ def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work, stop=None):
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
-    out[0] = x0
+    for i in range(n):  # not out[0] = x0: a row assignment compiles a shape-mismatch error
+        out[0, i] = x0[i]
     stats = np.zeros(3, dtype=np.int64)
     wk = np.empty(n_work)
     x = x0.copy()
@@ -266,7 +269,8 @@ def _rk4(x0, p, road, t_out, bps, xlim, dt, max_steps, n_work, stop=None):
             if stop is not None and (stats[0] & POLL_MASK) == 0 and stop[0] != 0:
                 stop[0] = 2
                 return out[:i_out], INTERRUPTED, t, x, stats
-        out[i_out] = x
+        for i in range(n):
+            out[i_out, i] = x[i]
     return out, OK, t, x, stats
 
 

@@ -329,6 +329,22 @@ def code_digest(*objs: Any) -> str:
     return d.h.hexdigest()[:12] + ("" if d.complete else "?")
 
 
+def _bound_copy(template: Callable, name: str, cache: bool,
+                bindings: dict[str, Any]) -> tuple[types.FunctionType, bool]:
+    """(A copy of ``template`` with ``bindings`` as globals, named ``name`` + the digest of the
+    bindings; whether it may be cached on disk)."""
+    g = dict(template.__globals__)
+    g.update(bindings)
+    digest = code_digest(*(bindings[k] for k in sorted(bindings)), tuple(sorted(bindings)))
+    if digest.endswith("?"):  # something bound is not hashed by value: never cache it
+        cache, digest = False, digest[:-1]
+    name = f"{name}_{digest}"
+    f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
+    f.__qualname__ = name
+    f.__module__ = template.__module__
+    return f, cache
+
+
 def specialise(template: Callable, name: str, parallel: bool = False, cache: bool = True,
                inline: bool = False, **bindings: Any):
     """Compile a copy of ``template`` with some global names bound to other objects.
@@ -364,15 +380,7 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     numba dispatcher
         The compiled copy.
     """
-    g = dict(template.__globals__)
-    g.update(bindings)
-    digest = code_digest(*(bindings[k] for k in sorted(bindings)), tuple(sorted(bindings)))
-    if digest.endswith("?"):  # something bound is not hashed by value: never cache it
-        cache, digest = False, digest[:-1]
-    name = f"{name}_{digest}"
-    f = types.FunctionType(template.__code__, g, name, template.__defaults__, template.__closure__)
-    f.__qualname__ = name
-    f.__module__ = template.__module__
+    f, cache = _bound_copy(template, name, cache, bindings)
     # nogil: a kernel can run in a helper thread while the main thread waits for Ctrl-C
     # (numerics.interrupt); the compiled code itself is the same
     opts: dict[str, Any] = {"cache": cache, "nogil": True}
@@ -381,6 +389,48 @@ def specialise(template: Callable, name: str, parallel: bool = False, cache: boo
     if inline:  # a step of an integrator: inlined into it at Numba IR level, like its body
         opts["inline"] = "always"
     return jit(f, **opts)
+
+
+def specialise_cfunc(template: Callable, name: str, signature: Any, cache: bool = True,
+                     **bindings: Any):
+    """Compile a copy of ``template``, with global names bound as in :func:`specialise`, as a
+    C callback of a fixed ``signature``.
+
+    Numba types such a callback as a first-class function of its signature (not as its own
+    object, as it types a dispatcher), so a kernel that takes it as an argument is compiled
+    once for every callback of that signature: the ECU loop of
+    :mod:`suspensionlab.sim.sampled` takes each controller law this way, instead of being
+    compiled again, whole, per law (docs/numerics.md, "Cold start"). The call goes through a
+    pointer: worth it only where it is rare next to the caller's own work. The error model and
+    the on-disk cache are those of :func:`jit`; the arithmetic is the same as a dispatcher's.
+
+    Parameters
+    ----------
+    template : function
+        The plain-Python template (its global names are looked up in its module).
+    name : str
+        The compiled copy's name (the digest of the bindings is appended).
+    signature : numba signature
+        The callback's signature, e.g. ``float64(float64, float64[::1])``.
+    cache : bool
+        Use the on-disk cache.
+    **bindings
+        Global name = object (a dispatcher, an array, a constant) bound in the copy.
+
+    Returns
+    -------
+    numba CFunc
+        The compiled callback (pass it to a compiled kernel as an argument).
+    """
+    f, cache = _bound_copy(template, name, cache, bindings)
+    if CACHE_DIR is None or not cache:
+        return numba.cfunc(signature, cache=False, error_model="numpy")(f)
+    old = _nb_config.CACHE_DIR
+    _nb_config.CACHE_DIR = CACHE_DIR
+    try:  # a cfunc compiles (or loads) at once, and finds its cache folder then
+        return numba.cfunc(signature, cache=True, error_model="numpy")(f)
+    finally:
+        _nb_config.CACHE_DIR = old
 
 
 _PURE: dict[int, Callable] = {}

@@ -257,7 +257,8 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
     m = jidx.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
-    out[0] = x0
+    for i in range(n):  # not out[0] = x0: a row assignment compiles a shape-mismatch error
+        out[0, i] = x0[i]
     stats = np.zeros(5, dtype=np.int64)
     wk = np.empty(n_work)
     x = x0.copy()
@@ -365,7 +366,8 @@ def _ros34pw2(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps
             if h < h_min:
                 return out[:i_out], UNDERFLOW, t, x, stats
     while i_out < n_out:  # grid points that coincide with t_end
-        out[i_out] = x
+        for i in range(n):
+            out[i_out, i] = x[i]
         i_out += 1
     return out, OK, t, x, stats
 
@@ -446,7 +448,8 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
     n = x0.shape[0]
     n_out = t_out.shape[0]
     out = np.empty((n_out, n))
-    out[0] = x0
+    for i in range(n):  # not out[0] = x0: a row assignment compiles a shape-mismatch error
+        out[0, i] = x0[i]
     stats = np.zeros(7, dtype=np.int64)
     wk = np.empty(n_work)
     x = x0.copy()
@@ -623,7 +626,8 @@ def _hybrid(x0, p, road, t_out, bps, rtol, atol, xlim, h_max, h_min, max_steps, 
             if h < h_min:
                 return out[:i_out], UNDERFLOW, t, x, stats
     while i_out < n_out:
-        out[i_out] = x
+        for i in range(n):
+            out[i_out, i] = x[i]
         i_out += 1
     return out, OK, t, x, stats
 

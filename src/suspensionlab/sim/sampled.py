@@ -30,6 +30,7 @@ import warnings
 from collections.abc import Mapping
 
 import numpy as np
+from numba import types as _nbt
 from pydantic import ValidationError
 
 from ..controllers import nac as cnac
@@ -60,7 +61,7 @@ from ..model.params import Params
 from ..model.plant import N_PLANT, plant_rhs, tire_force, tire_outputs
 from ..numerics import interrupt
 from ..numerics.engine import DP5_TABLEAU, INTERRUPTED, OK, Compiled
-from ..numerics.jit import jit, specialise
+from ..numerics.jit import jit, specialise, specialise_cfunc
 from ..presets import resolve_params
 from ..road.profile import Road, road_eval
 from ..scoring.metrics import LIMIT_CYCLE_THRESHOLD_MA, detect_limit_cycle, road_input_end
@@ -173,7 +174,8 @@ PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 
 def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
-                      xlim, xclim, P, hw, kf, seed, n_sig, n_work, pvh, p_pred, stop=None):
+                      xlim, xclim, P, hw, kf, seed, n_sig, n_work, pvh, p_pred, law_c,
+                      signals_c, step_c, measured, stop=None):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
@@ -183,7 +185,9 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     applied u per sample,
     commanded u per sample, status, samples done, t, plant state, plant steps). With the
     delay predictor on, the estimate is predicted over the delay on the design plant
-    ``p_pred`` before the law reads it. ``stop`` (optional,
+    ``p_pred`` before the law reads it. The controller comes as arguments, C callbacks of
+    its law, signals and sample step (:func:`controller_callbacks`) and its measured mask:
+    the loop is compiled once for every law. ``stop`` (optional,
     :mod:`suspensionlab.numerics.interrupt`): set non-zero by another thread, the loop returns
     status INTERRUPTED at the next of every 1024 samples."""
     n_xc = xc.shape[0]
@@ -232,24 +236,26 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         if hw[H_PRED] > 0.5:
             predict_state(y, buf, k, d, ts, p_pred)
         for i in range(8):
-            yc[i] = y[i] if MEASURED[i] > 0.5 else np.nan
+            yc[i] = y[i] if measured[i] > 0.5 else np.nan
         if has_pv:
             preview_reading(k, ts, road, pvh, pbuf, plast)
             preview_give(k, ts, pvh, pbuf, plast, p_ctrl)
         recording = k % every == 0 or k == n
         if recording:
-            rec[k_out, :N_PLANT] = x
-            rec[k_out, N_PLANT:] = xc
+            for i in range(N_PLANT):  # element by element: see the integrators (engine)
+                rec[k_out, i] = x[i]
+            for i in range(n_xc):
+                rec[k_out, N_PLANT + i] = xc[i]
             o = out[k_out]
             tire_outputs(x, xr, vr, f_dt, p_plant, o)
             o[6] = dx[1]
-            LAW(t0, yc, xc, p_ctrl, dxc, wk)
-            SIGNALS(t0, yc, xc, dxc, p_ctrl, wk, o[N_BASE_OUT:N_BASE_OUT + n_sig])
+            law_c(t0, yc, xc, p_ctrl, dxc, wk)
+            signals_c(t0, yc, xc, dxc, p_ctrl, wk, o[N_BASE_OUT:N_BASE_OUT + n_sig])
             for i in range(8):
                 o[N_BASE_OUT + n_sig + 1 + i] = y[i]
         # at k = n the controller still acts (the record shows what the valve gets from
         # t_end on), but nothing is integrated any more
-        u = CTRL_STEP(t0, yc, xc, p_ctrl, ts, dxc, wk, k2, k3, k4, xt)
+        u = step_c(t0, yc, xc, p_ctrl, ts, dxc, wk, k2, k3, k4, xt)
         ok = math.isfinite(u)
         for i in range(n_xc):
             if not abs(xc[i]) <= xclim[i]:
@@ -292,10 +298,13 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         k_sample = k_out - 1
         for jj in range(1, sub):  # records between samples: the plant moves, the ECU waits
             tj = t_seg[jj]
-            rec[k_out, :N_PLANT] = X[jj]
-            rec[k_out, N_PLANT:] = xc
+            for i in range(N_PLANT):
+                rec[k_out, i] = X[jj, i]
+            for i in range(n_xc):
+                rec[k_out, N_PLANT + i] = xc[i]
             o = out[k_out]
-            o[:] = out[k_sample]
+            for i in range(out.shape[1]):
+                o[i] = out[k_sample, i]
             xr, vr = road_eval(tj, tj, w, s, tx, tc)
             f_dt = tire_force(X[jj, 2], X[jj, 3], xr, vr, p_plant)
             plant_rhs(X[jj], u_app, f_dt, p_plant, dx)
@@ -306,9 +315,6 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
         for i in range(N_PLANT):
             x[i] = X[sub, i]
     return rec[:k_out], out[:k_out], u_all, ucmd_all, 0, n, n * ts, x, steps
-
-
-_HW_LOOPS: dict[object, object] = {}
 
 
 _CTRL_STEPS: dict[object, object] = {}
@@ -334,13 +340,56 @@ def controller_stepper(law):
     return _CTRL_STEPS[law]
 
 
-def _hw_loop(law):
-    """The ECU loop compiled for one controller law (cached per law name)."""
-    if law not in _HW_LOOPS:
-        _HW_LOOPS[law] = specialise(_hw_loop_template, f"hw_loop_{law.name}",
-                                         CTRL_STEP=controller_stepper(law),
-                                         PLANT_DOPRI=OPEN_LOOP.dopri5, **_bindings(law))
-    return _HW_LOOPS[law]
+def _law_template(t, y, xc, p, dxc, wk):
+    """The bound law, as a C callback (:func:`controller_callbacks`)."""
+    return LAW(t, y, xc, p, dxc, wk)
+
+
+def _signals_template(t, y, xc, dxc, p, wk, out):
+    """The bound law's signals, as a C callback; returns 0 (:func:`controller_callbacks`)."""
+    SIGNALS(t, y, xc, dxc, p, wk, out)
+    return 0.0
+
+
+_V = _nbt.float64[::1]
+_F = _nbt.float64
+#: The C signatures of a law, its signals and its sample step in the ECU loop (every array a
+#: contiguous float64 vector; the law's current, mA, a float64).
+LAW_SIGNATURE = _F(_F, _V, _V, _V, _V, _V)
+SIGNALS_SIGNATURE = _F(_F, _V, _V, _V, _V, _V, _V)
+STEP_SIGNATURE = _F(_F, _V, _V, _V, _F, _V, _V, _V, _V, _V, _V)
+_CALLBACKS: dict[object, tuple] = {}
+
+
+def controller_callbacks(law) -> tuple:
+    """(law, signals, sample step) of a controller law as C callbacks (first-class functions
+    of :data:`LAW_SIGNATURE`, :data:`SIGNALS_SIGNATURE`, :data:`STEP_SIGNATURE`), compiled
+    and cached per law: the ECU loop takes them as arguments, so that it is compiled once
+    for every law (its law-specific part is these three; docs/numerics.md, "Cold start").
+
+    Parameters
+    ----------
+    law : Law
+        The controller law (:class:`suspensionlab.controllers.Law`).
+
+    Returns
+    -------
+    tuple of numba CFunc
+        The law, signals and sample-step callbacks.
+    """
+    if law not in _CALLBACKS:  # keyed by the law: one registered again gets its own
+        b = _bindings(law)
+        _CALLBACKS[law] = (
+            specialise_cfunc(_law_template, f"law_c_{law.name}", LAW_SIGNATURE, LAW=b["LAW"]),
+            specialise_cfunc(_signals_template, f"signals_c_{law.name}", SIGNALS_SIGNATURE,
+                             SIGNALS=b["SIGNALS"]),
+            specialise_cfunc(_ctrl_step_template, f"ctrl_step_c_{law.name}", STEP_SIGNATURE,
+                             **b))
+    return _CALLBACKS[law]
+
+
+#: The ECU loop (:func:`_hw_loop_template`), one compiled kernel for every controller law.
+HW_LOOP = specialise(_hw_loop_template, "hw_loop", PLANT_DOPRI=OPEN_LOOP.dopri5)
 
 
 controller_step = specialise(
@@ -675,11 +724,12 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     ra = rd.arrays
     bps = rd.breakpoints(n * period)
     rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = interrupt.call(
-        _hw_loop(law), np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period,
+        HW_LOOP, np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period,
         rtol, np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work), pvh,
-        pack(design.replace(u_max_mA=limit) if limit != design.u_max_mA else design))
+        pack(design.replace(u_max_mA=limit) if limit != design.u_max_mA else design),
+        *controller_callbacks(law), np.ascontiguousarray(law.mask, dtype=np.float64))
     if status == INTERRUPTED:
         raise SimulationInterrupted(f"{sysm.name} sampled at {rate:g} Hz on {rd.name}",
                                     float(tf), n * period,

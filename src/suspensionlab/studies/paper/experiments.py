@@ -95,15 +95,24 @@ def _case_run(args: tuple[str, int, float, Params]) -> Result:
     return simulate(system, case=case, dt_out=dt_out, params=prm)
 
 
-WARM_GROUPS = ("closed_loop", "passive", "hardware")
-"""The groups of compiled kernels :func:`warm_up` compiles: the NAC family's continuous loop,
-the passive suspension, and the 1 kHz ECU loops of the NAC and the LQR (with the open-loop
-plant they integrate)."""
+#: The controllers whose 1 kHz ECU loop a group ``ecu_<system>`` of :func:`warm_up` compiles
+#: (the report's section "NAC on hardware" runs them all).
+ECU_SYSTEMS = ("nac", "lqr", "lqr_preview", "mpc", "mpc_preview")
 
-#: What each of two workers compiles first, about half of the compile each (measured, CPU s:
-#: closed loop 20, passive 4, hardware 16); "hardware" goes after "passive", by which time the
-#: NAC law and signals it shares with the closed loop are in the on-disk cache.
-DEFAULT_WARM = (("closed_loop",), ("passive", "hardware"))
+WARM_GROUPS = ("closed_loop", "passive", "hardware", *(f"ecu_{s}" for s in ECU_SYSTEMS))
+"""The groups of compiled kernels :func:`warm_up` compiles: the NAC family's continuous loop,
+the passive suspension, the 1 kHz ECU loops of the NAC and the LQR ("hardware"), and the ECU
+loop of one controller each (``ecu_<system>``: the loop itself, compiled once for every
+controller, and that controller's callbacks,
+:func:`suspensionlab.sim.sampled.controller_callbacks`)."""
+
+#: What each of two workers compiles first, about half of the compile each (measured, CPU s,
+#: docs/numerics.md "Cold start": closed loop 13, passive 4.5, the ECU loop with its plant
+#: integrator and the LQR 11, each other controller 1.5-2.5). The first ECU group of the
+#: second worker compiles the loop the others reuse from the on-disk cache; the first worker
+#: reaches its ECU groups after the closed loop, by when that loop and the NAC law are there.
+DEFAULT_WARM = (("closed_loop", "ecu_nac", "ecu_mpc_preview"),
+                ("passive", "ecu_lqr", "ecu_lqr_preview", "ecu_mpc"))
 
 
 def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
@@ -125,16 +134,17 @@ def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
         ``groups``.
     """
     for g in groups:
+        if g not in WARM_GROUPS:
+            raise ValueError(f"warm_up: unknown group {g!r}; choose from "
+                             f"{', '.join(WARM_GROUPS)}")
+    for g in groups:
         if g == "closed_loop":
             simulate("nac", case=1, t_end=0.01)
         elif g == "passive":
             simulate("passive", case=1, t_end=0.01)
-        elif g == "hardware":
-            for system in ("lqr", "nac"):
-                simulate_sampled(system, road=road_case(1), t_end=0.01, hardware="ecu-1kHz")
         else:
-            raise ValueError(f"warm_up: unknown group {g!r}; choose from "
-                             f"{', '.join(WARM_GROUPS)}")
+            for system in (("lqr", "nac") if g == "hardware" else (g[len("ecu_"):],)):
+                simulate_sampled(system, road=road_case(1), t_end=0.01, hardware="ecu-1kHz")
     return groups
 
 
