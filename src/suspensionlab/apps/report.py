@@ -456,7 +456,7 @@ def _write_report(out: Path, quick: bool, params: Params | None,
             plan, prm.replace(tire_contact=other), progress, f"{other} tire: ")})
         claims = evaluate_claims(runs)
         claim_by_id = {c["id"]: c for c in claims}
-        hw = _hardware_runs(quick, progress)
+        hw = _hardware_runs(quick, progress, plan.workers)
         (tmp / "figures").mkdir()
         (tmp / "runs").mkdir()
         for (s, c), r in sorted(runs.items()):
@@ -557,19 +557,21 @@ def _param_value(r: dict[str, Any]) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
-def _hardware_runs(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
+def _hardware_runs(quick: bool, progress: Callable[[str], None] | None,
+                   workers: int = 2) -> dict[str, Any]:
     """The section "NAC on hardware": the shipped presets, the paper-gain NAC and the LQR in
     the 1 kHz ECU loop on the Cases and ISO C at 20 m/s (the preset also at 500 Hz and 2 kHz
-    unless quick), and the preset's targets (:mod:`suspensionlab.studies.onhardware`)."""
+    unless quick), and the preset's targets (:mod:`suspensionlab.studies.onhardware`); run
+    by ``workers`` processes (the table does not depend on how many)."""
     import pandas as pd
 
 
     entries = H.default_entries()
-    df = H.compare(entries, rates_hz=(1000.0,), workers=1)
+    df = H.compare(entries, rates_hz=(1000.0,), workers=workers)
     label = next((e.label for e in entries if "hardware-1kHz" in e.label), None)
     if label is not None and not quick:
         pre = [e for e in entries if e.label in (label, "passive")]
-        df = pd.concat([df, H.compare(pre, rates_hz=(500.0, 2000.0), workers=1)],
+        df = pd.concat([df, H.compare(pre, rates_hz=(500.0, 2000.0), workers=workers)],
                        ignore_index=True)
     if progress:
         progress("NAC on hardware")
