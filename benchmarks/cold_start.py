@@ -10,12 +10,14 @@ terminal attached (stdout and stderr are pipes, as in CI). The rounds alternate 
 both see the same machine state. Printed per run and as medians: wall time, and the CPU time
 (user + sys) of the command and every worker process it waited for: on a shared machine the
 CPU time is the steadier figure, the wall time is what a user waits. Each round also says
-whether the two versions wrote byte-identical ``metrics.json`` files.
+whether the two versions wrote the same ``metrics.json``, byte for byte once its
+``provenance`` record (commit, date: different by nature) is taken out.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -23,6 +25,13 @@ import subprocess
 import sys
 import tempfile
 import time
+
+
+def results(metrics: bytes) -> bytes:
+    """``metrics.json`` without its provenance record, as the report writes it."""
+    doc = json.loads(metrics)
+    doc.pop("provenance", None)
+    return (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode()
 
 
 def one(src: str, quick: bool) -> tuple[float, float, bytes]:
@@ -45,7 +54,7 @@ def one(src: str, quick: bool) -> tuple[float, float, bytes]:
                                capture_output=True, text=True).stdout.strip()
         if not check.startswith(src):
             raise SystemExit(f"{src} was not the version imported ({check})")
-        metrics = open(f"{tmp}/out/metrics.json", "rb").read()
+        metrics = results(open(f"{tmp}/out/metrics.json", "rb").read())
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu, metrics
 
@@ -68,7 +77,7 @@ def main() -> None:
             got[name].append((wall, cpu))
             print(f"round {r + 1} {name}: wall {wall:6.1f} s  CPU (user+sys) {cpu:6.1f} s  "
                   f"(load {os.getloadavg()[0]:.1f})", flush=True)
-        print(f"round {r + 1}: metrics.json byte-identical: "
+        print(f"round {r + 1}: metrics.json byte-identical (without provenance): "
               f"{'yes' if written['old'] == written['new'] else 'NO'}", flush=True)
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in got.items()}

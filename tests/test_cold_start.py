@@ -58,7 +58,7 @@ def test_ecu_loop_compiled_once_for_every_controller():
     comes as callbacks), and still behave as two different controllers."""
     a = simulate_sampled("lqr", case=1, t_end=0.05, hardware="ecu-1kHz")
     b = simulate_sampled("nac", case=1, t_end=0.05, hardware="ecu-1kHz")
-    assert len(sampled.HW_LOOP.overloads) == 1
+    assert len(sampled._HW_LOOP.overloads) == 1
     assert not np.array_equal(a["u"], b["u"])
 
 

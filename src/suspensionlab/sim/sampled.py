@@ -389,7 +389,7 @@ def controller_callbacks(law) -> tuple:
 
 
 #: The ECU loop (:func:`_hw_loop_template`), one compiled kernel for every controller law.
-HW_LOOP = specialise(_hw_loop_template, "hw_loop", PLANT_DOPRI=OPEN_LOOP.dopri5)
+_HW_LOOP = specialise(_hw_loop_template, "hw_loop", PLANT_DOPRI=OPEN_LOOP.dopri5)
 
 
 controller_step = specialise(
@@ -724,7 +724,7 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
     ra = rd.arrays
     bps = rd.breakpoints(n * period)
     rec, Y, u_all, ucmd_all, status, k_done, tf, xf, steps = interrupt.call(
-        HW_LOOP, np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period,
+        _HW_LOOP, np.zeros(N_PLANT), xc, p_plant, p_ctrl, ra, bps, n, every, sub, period,
         rtol, np.ascontiguousarray(atol[:N_PLANT]), np.ascontiguousarray(xlim[:N_PLANT]),
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work), pvh,
