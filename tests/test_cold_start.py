@@ -22,9 +22,9 @@ from suspensionlab.studies.paper.experiments import DEFAULT_WARM, WARM_GROUPS, w
 
 
 @numba.njit
-def _through(f, t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt):
+def _through(f, t, y, xc, p, ts, h, dxc, wk, k2, k3, k4, xt):
     """Call a sample-step callback from compiled code, as the ECU loop does."""
-    return f(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt)
+    return f(t, y, xc, p, ts, h, dxc, wk, k2, k3, k4, xt)
 
 
 @pytest.mark.parametrize("system", ["nac", "lqr"])
@@ -44,7 +44,8 @@ def test_step_callback_is_the_compiled_step(system):
     got = []
     for step in (controller_stepper(law), lambda *a: _through(cb, *a)):
         xc = xc0.copy()
-        u = step(0.1, y.copy(), xc, p, 1e-3, np.zeros(n), np.zeros(nw), np.zeros(n),
+        u = step(0.1, y.copy(), xc, p, 1e-3, sampled.H_CTRL, np.zeros(n), np.zeros(nw),
+                 np.zeros(n),
                  np.zeros(n), np.zeros(n), np.zeros(n))
         got.append((u, xc))
     assert got[0][0] == got[1][0] and np.isfinite(got[0][0])

@@ -182,3 +182,30 @@ def test_runs_the_cases_and_an_iso_road_better_than_passive(control):
     assert np.all(h.aw_rms < 0.5 * p.aw_rms)  # comfort: at least twice passive's, every road
     rated = compare(["hinf"], ["case2"], budgets="rated", workers=1)
     assert (rated.status == "ok").all() and rated.u_peak_mA[0] <= RATED_CURRENT_MA + 1e-9
+
+
+def test_in_the_ecu_loop_its_fast_poles_are_integrated_stably():
+    """The design has poles at 3.9 and 18.5 krad/s. Taken in one 1 ms RK4 step (|lambda h| =
+    18.5, RK4 is stable below 2.79) the controller diverged on its own within a sample at
+    rest, and every H-infinity trial of the tuning studies (240) was 'diverged at t = 0.001
+    s'. The ECU loop now sub-steps its states at 1 / |lambda_max|, and the run is the
+    continuous loop's as the rate grows."""
+    pytest.importorskip("slycot")
+    from suspensionlab.controllers import get
+    from suspensionlab.sim import sampled
+
+    prm = Params()
+    d = hinf.cached_design(prm)
+    lam = np.max(np.abs(np.linalg.eigvals(d.Ac)))
+    assert lam * sampled.H_CTRL > 2.79  # the default step would be unstable
+    h = sampled.controller_substep(get("hinf"), prm)
+    assert h == pytest.approx(1.0 / lam) and lam * h <= 1.0
+    assert sampled.controller_substep(get("nac"), prm) == sampled.H_CTRL  # unchanged
+    with pytest.warns(RuntimeWarning, match="limit-cycles"):  # real: delay and saturation
+        ecu = sampled.simulate_sampled("hinf", case=1, t_end=1.0, hardware="ecu-1kHz")
+    assert ecu.t[-1] == pytest.approx(1.0) and np.all(np.isfinite(ecu["xs"]))
+    cont = simulate("hinf", case=1, t_end=1.0, dt_out=1e-3)
+    fast = sampled.simulate_sampled("hinf", case=1, t_end=1.0, rate_hz=20000.0, dt_out=1e-3)
+    n = min(fast.t.size, cont.t.size)
+    err = np.max(np.abs(fast["xs"][:n] - cont["xs"][:n]))
+    assert err < 0.05 * np.max(np.abs(cont["xs"]))

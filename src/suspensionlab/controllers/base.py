@@ -247,6 +247,11 @@ class Controller:
     requires : callable() -> None, optional
         Raises a one-line ImportError (naming the extra to install) when an optional package
         the design needs is missing; every runner calls it before any work.
+    substep : callable(Params) -> float, optional
+        The largest step, s, with which a sampled loop may integrate the controller's own
+        states by RK4 (its fastest mode's time scale; None: the loop's default, 1 ms). An
+        ECU implements a continuous design discretised; a step beyond RK4's stability limit
+        would make the controller diverge on its own.
     """
 
     name: str
@@ -265,6 +270,8 @@ class Controller:
     needs_tire_damping: bool = False
     #: raises a one-line ImportError when an optional package the design needs is missing
     requires: Callable[[], None] | None = None
+    #: the largest RK4 step, s, of its own states in a sampled loop (None: the loop's default)
+    substep: Callable[[Any], float] | None = None
 
     @property
     def measures(self) -> tuple[str, ...]:

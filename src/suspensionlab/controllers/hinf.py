@@ -642,6 +642,27 @@ def state_scale(prm) -> np.ndarray:
     return np.full(N_STATES, STATE_SCALE)
 
 
+def substep(prm) -> float:
+    """The largest RK4 step (s) for the controller's states in a sampled loop: 1 / |lambda|
+    of its fastest pole (the design's own; 3.9 and 18.5 krad/s at the defaults), where RK4's
+    error per step is below 1 % of the mode's decay and well inside its stability limit
+    (|lambda h| < 2.79, Hairer and Wanner, Solving ODEs II, section IV.2).
+
+    Parameters
+    ----------
+    prm : Params
+        The parameters the design is made for.
+
+    Returns
+    -------
+    float
+        The step, s.
+    """
+    d = cached_design(prm)
+    fastest = float(np.max(np.abs(np.linalg.eigvals(d.Ac)))) if d.Ac.size else 0.0
+    return 1.0 / fastest if fastest > 0.0 else math.inf
+
+
 # --- registration (its design needs slycot, GPL: pip install "suspensionlab[hinf]") ---------
 
 register(Controller("hinf", "H-infinity output feedback (travel, vs, PL) on the linearised "
@@ -654,5 +675,5 @@ register(Controller("hinf", "H-infinity output feedback (travel, vs, PL) on the 
                     tuning="hinfsyn's optimal controller (checked) for the LQR's Bryson maxima "
                     "(lqr_* params), a 20 Hz low-pass on the acceleration, the road and "
                     "sensor-noise scales and a friction-sector and flow-gain uncertainty (hinf_* "
-                    "params; chosen on the arena's roads); order 6", requires=require_slycot),
+                    "params; chosen on the arena's roads); order 6", requires=require_slycot, substep=substep),
          builtin=True)

@@ -24,7 +24,7 @@ from ..model.layout import AP, pack
 from ..model.plant import N_PLANT
 from ..scoring.scores import scores
 from ..sim.checks import run_params
-from ..sim.sampled import check_design_rate, controller_stepper
+from ..sim.sampled import check_design_rate, controller_stepper, controller_substep
 from ..sim.systems import get_system
 from .quarter import QuarterCarEnv
 
@@ -58,6 +58,7 @@ class ControllerPolicy:
         self.design = run_params(sysm, env.params if params is None else params)
         self.law = sysm.controller.law
         self._step = controller_stepper(self.law)
+        self._h = controller_substep(sysm.controller, self.design)
         self._p = sysm.pack(self.design)
         check_design_rate(sysm.name, self._p, float(env.hardware.rate_hz))
         hw = env.hardware.model_copy(update={"estimator": "kalman"})
@@ -97,8 +98,8 @@ class ControllerPolicy:
                           self._p_pred)
         y[self.law.mask < 0.5] = np.nan
         dxc, wk, k2, k3, k4, xt = self._work
-        u = self._step(self._k * env.ts, y, self.xc, self._p, env.ts, dxc, wk, k2, k3, k4,
-                       xt)
+        u = self._step(self._k * env.ts, y, self.xc, self._p, env.ts, self._h, dxc, wk, k2,
+                       k3, k4, xt)
         u_max = float(env.hardware.u_max_mA)
         u_lim = quantise(min(max(u, -u_max), u_max), env._dac, u_max) if np.isfinite(u) \
             else 0.0

@@ -76,6 +76,28 @@ N_STATES = N_PLANT + N_CTRL
 BETA_HAT = N_PLANT + cnac.BETA_HAT
 #: Largest RK4 sub-step of a controller's own states over a sample, s.
 H_CTRL = 1e-3
+
+
+def controller_substep(controller, design: Params) -> float:
+    """The largest RK4 sub-step (s) of ``controller``'s own states over a sample:
+    :data:`H_CTRL`, or less where the controller says its states are faster (its
+    ``substep``, e.g. the H-infinity controller's fastest pole). RK4 is stable only for
+    |lambda h| < 2.79 on the real axis (Hairer and Wanner, Solving ODEs II, section IV.2): a
+    3.9-18.5 krad/s mode taken in 1 ms steps diverges in one sample, whatever the plant does.
+
+    Parameters
+    ----------
+    controller : Controller
+        The registered controller (:class:`suspensionlab.controllers.Controller`).
+    design : Params
+        The parameters its design is made for.
+    """
+    own = controller.substep(design) if controller.substep is not None else H_CTRL
+    h = float(own)
+    if not h > 0.0:  # NaN too; +inf: no limit of its own
+        raise ValueError(f"{controller.name}: its substep must be a positive time, s "
+                         f"(got {own!r})")
+    return min(H_CTRL, h)
 #: The columns the hardware loop adds to a system's outputs: the commanded current (before
 #: delay, limit and DAC) and what the estimator told the controller.
 HW_OUTPUTS = ("u_cmd", "xs_hat", "vs_hat", "xu_hat", "vu_hat", "PL_hat", "Av_hat", "xr_hat",
@@ -90,15 +112,16 @@ MEASURED = np.ones(8)
 CTRL_STEP = None
 
 
-def _ctrl_step_template(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt):
+def _ctrl_step_template(t, y, xc, p, ts, h_max, dxc, wk, k2, k3, k4, xt):
     """One sample of a controller: u (mA) = LAW(t, y, xc) and dxc its rates at the sample,
-    then xc advanced by ts with y held (RK4 sub-steps of at most H_CTRL) and projected."""
+    then xc advanced by ts with y held (RK4 sub-steps of at most h_max, s:
+    :func:`controller_substep`) and projected."""
     u = LAW(t, y, xc, p, dxc, wk)
     nx = xc.shape[0]
     if nx == 0:
         return u
     k1 = dxc.copy()
-    n_sub = max(1, int(math.ceil(ts / H_CTRL - 1e-9)))
+    n_sub = max(1, int(math.ceil(ts / h_max - 1e-9)))
     hs = ts / n_sub
     for s in range(n_sub):
         if s > 0:
@@ -134,8 +157,8 @@ def _nac_step_template(xc, meas, p, dt):
     """
     n = xc.shape[0]
     wk = np.empty(cnac.N_WORK)
-    return CTRL_STEP(0.0, meas, xc, p, dt, np.empty(n), wk, np.empty(n), np.empty(n),
-                     np.empty(n), np.empty(n))
+    return CTRL_STEP(0.0, meas, xc, p, dt, H_CTRL, np.empty(n), wk, np.empty(n),
+                     np.empty(n), np.empty(n), np.empty(n))
 
 
 @jit
@@ -175,7 +198,7 @@ PLANT_DOPRI = None  # bound by specialise to the open-loop plant's DP5(4)
 
 def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rtol, atol,
                       xlim, xclim, P, hw, kf, seed, n_sig, n_work, pvh, p_pred, law_c,
-                      signals_c, step_c, measured, stop=None):
+                      signals_c, step_c, measured, h_ctrl, stop=None):
     """The ECU loop (docs/hardware.md, "The loop"), n samples of period ts. At each sample
     t_k: read the sensors of the true plant, estimate, compute and step the controller,
     limit and convert the current, delay it, then integrate the plant over [t_k, t_k+1]
@@ -186,8 +209,9 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
     commanded u per sample, status, samples done, t, plant state, plant steps). With the
     delay predictor on, the estimate is predicted over the delay on the design plant
     ``p_pred`` before the law reads it. The controller comes as arguments, C callbacks of
-    its law, signals and sample step (:func:`controller_callbacks`) and its measured mask:
-    the loop is compiled once for every law. ``stop`` (optional,
+    its law, signals and sample step (:func:`controller_callbacks`), its measured mask and
+    the largest sub-step of its own states ``h_ctrl`` (:func:`controller_substep`): the loop
+    is compiled once for every law. ``stop`` (optional,
     :mod:`suspensionlab.numerics.interrupt`): set non-zero by another thread, the loop returns
     status INTERRUPTED at the next of every 1024 samples."""
     n_xc = xc.shape[0]
@@ -255,7 +279,7 @@ def _hw_loop_template(x0, xc, p_plant, p_ctrl, road, bps, n, every, sub, ts, rto
                 o[N_BASE_OUT + n_sig + 1 + i] = y[i]
         # at k = n the controller still acts (the record shows what the valve gets from
         # t_end on), but nothing is integrated any more
-        u = step_c(t0, yc, xc, p_ctrl, ts, dxc, wk, k2, k3, k4, xt)
+        u = step_c(t0, yc, xc, p_ctrl, ts, h_ctrl, dxc, wk, k2, k3, k4, xt)
         ok = math.isfinite(u)
         for i in range(n_xc):
             if not abs(xc[i]) <= xclim[i]:
@@ -357,7 +381,7 @@ _F = _nbt.float64
 #: contiguous float64 vector; the law's current, mA, a float64).
 LAW_SIGNATURE = _F(_F, _V, _V, _V, _V, _V)
 SIGNALS_SIGNATURE = _F(_F, _V, _V, _V, _V, _V, _V)
-STEP_SIGNATURE = _F(_F, _V, _V, _V, _F, _V, _V, _V, _V, _V, _V)
+STEP_SIGNATURE = _F(_F, _V, _V, _V, _F, _F, _V, _V, _V, _V, _V, _V)
 _CALLBACKS: dict[object, tuple] = {}
 
 
@@ -729,7 +753,8 @@ def simulate_sampled(system: str = "nac", case: int | None = None, road: Road | 
         np.ascontiguousarray(xlim[N_PLANT:]), DP5_TABLEAU, hwv, kfd.packed(), int(seed),
         len(sysm.output_names) - N_BASE_OUT, max(1, law.n_work), pvh,
         pack(design.replace(u_max_mA=limit) if limit != design.u_max_mA else design),
-        *controller_callbacks(law), np.ascontiguousarray(law.mask, dtype=np.float64))
+        *controller_callbacks(law), np.ascontiguousarray(law.mask, dtype=np.float64),
+        controller_substep(sysm.controller, design))
     if status == INTERRUPTED:
         raise SimulationInterrupted(f"{sysm.name} sampled at {rate:g} Hz on {rd.name}",
                                     float(tf), n * period,
