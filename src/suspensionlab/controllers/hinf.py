@@ -675,5 +675,6 @@ register(Controller("hinf", "H-infinity output feedback (travel, vs, PL) on the 
                     tuning="hinfsyn's optimal controller (checked) for the LQR's Bryson maxima "
                     "(lqr_* params), a 20 Hz low-pass on the acceleration, the road and "
                     "sensor-noise scales and a friction-sector and flow-gain uncertainty (hinf_* "
-                    "params; chosen on the arena's roads); order 6", requires=require_slycot, substep=substep),
+                    "params; chosen on the arena's roads); order 6",
+                    requires=require_slycot, substep=substep),
          builtin=True)
