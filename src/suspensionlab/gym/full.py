@@ -53,14 +53,22 @@ from ..vehicle.fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
     FC_HEADER,
+    FC_STRIDE,
     N_ACTIVE,
     N_CO,
-    N_PC,
     open_loop_pair,
 )
+from ..vehicle.modal import MODAL_NAC
 from ..vehicle.params import CORNERS, FullCarParams, resolve_fullcar_params
 from ..vehicle.road4 import full_road, parse_full_spec, split_wheels
-from ..vehicle.simulate import BODY_STATES, build_full_result, corner_names, get_full_system
+from ..vehicle.simulate import (
+    BODY_STATES,
+    MODAL_SKY,
+    build_full_result,
+    corner_names,
+    get_full_system,
+)
+from ..vehicle.wheelbase import MPC_WHEELBASE
 from .checks import (
     MAX_T_END,
     check_action,
@@ -76,6 +84,12 @@ from .quarter import OBSERVATIONS, Reward
 #: BMI088-class MEMS gyro
 GYRO_NOISE_DPS_RTHZ = 0.014
 GYRO_RANGE = math.radians(250.0)
+#: The full-car systems that are not one controller per corner, and why a policy cannot run
+#: them.
+FULL_ONLY = {MODAL_SKY: " (the modal skyhook reads the body's rates)",
+             MODAL_NAC: " (the warp-free NAC couples the corners' targets)",
+             MPC_WHEELBASE: ", which do not give the front wheels' road the wheelbase preview "
+                            "needs; FullCarPolicy('mpc', env) runs the MPC without it"}
 FULL_OBSERVATIONS = tuple(f"{s}_{w}" for w in CORNERS for s in OBSERVATIONS)
 """The corners' sensors, corner by corner (ST_fl, as_fl, au_fl, PL_fl, ST_fr, ...)."""
 GYROS = ("pitch_rate", "roll_rate")
@@ -187,7 +201,8 @@ class FullCarEnv(gym.Env):
         atol, xlim = sysm.tolerances(self.params, 1e-7)
         self._atol = atol[:N_ACTIVE].copy()
         self._xlim = xlim[:N_ACTIVE].copy()
-        self._u_idx = np.array([FC_HEADER + i * N_PC + U_EXT for i in range(4)])
+        stride = int(self._p[FC_STRIDE])
+        self._u_idx = np.array([FC_HEADER + i * stride + U_EXT for i in range(4)])
         hw = self.hardware
         fs = float(hw.rate_hz)
         sig = np.array(hw.noise.sigmas(fs)) if hw.noise is not None else np.zeros(4)
@@ -373,6 +388,10 @@ class FullCarPolicy:
 
     def __init__(self, system: str, env: FullCarEnv, params: FullCarParams | None = None):
 
+        if isinstance(system, str) and system.lower() in FULL_ONLY:
+            raise ValueError(f"{system}: a full-car system, not a per-corner controller; "
+                             f"FullCarPolicy runs one registered controller per corner behind "
+                             f"its own sensors{FULL_ONLY[system.lower()]}")
         fc = env.params if params is None else resolve_fullcar_params(params)
         self.name = system
         self.corners = [ControllerPolicy(system, SimpleNamespace(

@@ -60,8 +60,10 @@ FC_X = 3  # 4 corner x positions, m
 FC_Y = 7  # 4 corner y positions, m
 FC_DIST = 11  # 4 x 3 distribution of modal forces (heave, pitch, roll) to corner forces
 FC_CMOD = 23  # c_heave, c_pitch, c_roll
+FC_STRIDE = 26  # entries of one corner's slot (N_PC, or more for a predictive design)
+FC_DELAY = 27  # front-to-rear axle delay wheelbase / speed, s (0: none; vehicle/wheelbase.py)
 FC_HEADER = 32
-N_PC = N_P_EXT  # entries of one corner's vector
+N_PC = N_P_EXT  # entries of one corner's slot for every design that fits the quarter car's
 N_FC_P = FC_HEADER + 4 * N_PC
 
 BODY_OUTPUTS = ("heave_acc", "pitch_acc", "roll_acc")
@@ -82,6 +84,43 @@ N_SIG = 0  # controller signals per corner
 N_CTRL_WORK = 1
 CORE = None
 N_WK = 1
+PREVIEW = None  # (t, i, p, pc, road): writes corner i's preview block (no_preview: none)
+
+
+@jit
+def corner_slot(p, i):
+    """Corner i's packed quarter-car vector: its slot of p[FC_STRIDE] entries after the header.
+
+    Parameters
+    ----------
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    """
+    s = int(p[FC_STRIDE])
+    return p[FC_HEADER + i * s:FC_HEADER + (i + 1) * s]
+
+
+@jit
+def no_preview(t, i, p, pc, road):
+    """No road preview: the corners' controllers read none (every system but the wheelbase
+    preview's, vehicle/wheelbase.py).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    i : int
+        The corner, 0-3 (fl, fr, rl, rr).
+    p : ndarray
+        The full car's parameter vector (header, then the corners').
+    pc : ndarray
+        The corner's packed quarter-car parameter vector.
+    road : tuple
+        The four wheels' road arrays.
+    """
+    return
 
 
 @jit
@@ -155,13 +194,16 @@ def _active_core(t, ts, x, p, road, dx, wk, out, outputs):
     y = wk[0:N_MEAS]
     xq = wk[N_MEAS:N_MEAS + 6]
     dxq = wk[N_MEAS + 6:N_MEAS + 12]
-    cw = wk[N_MEAS + 12:]
+    n_cw = (wk.shape[0] - N_MEAS - 12) // 4
     fz = 0.0
     mth = 0.0
     mph = 0.0
     stride = N_CO + N_SIG
     for i in range(4):
-        pc = p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC]
+        pc = corner_slot(p, i)
+        # each corner its own scratch: a law that keeps its last call there (the MPC's) must
+        # not see another corner's
+        cw = wk[N_MEAS + 12 + i * n_cw:N_MEAS + 12 + (i + 1) * n_cw]
         k = N_BODY + N_CORNER * i
         c0 = N_ACTIVE + NC * i
         xs, vs = body_point(x, p, i)
@@ -172,6 +214,7 @@ def _active_core(t, ts, x, p, road, dx, wk, out, outputs):
         xq[4] = x[k + 2]
         xq[5] = x[k + 3]
         xr, vr, f_dt = measure(t, ts, xq, pc, road[i], MEASURED, y)
+        PREVIEW(t, i, p, pc, road)
         u = CORNER_U(t, i, x, y, x[c0:c0 + NC], p, pc, dx[c0:c0 + NC], cw)
         plant_rhs(xq, u, f_dt, pc, dxq)
         f = pc[MS] * dxq[1]  # the corner's force on the body, N (eq. 1's right-hand side)
@@ -232,7 +275,7 @@ def _passive_core(t, ts, x, p, road, dx, wk, out, outputs):
     mth = 0.0
     mph = 0.0
     for i in range(4):
-        pc = p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC]
+        pc = corner_slot(p, i)
         k = N_BODY + N_CORNER_PASSIVE * i
         xs, vs = body_point(x, p, i)
         xr, vr = road_eval(t, ts, road[i][0], road[i][1], road[i][2], road[i][3])
@@ -426,7 +469,7 @@ _CACHE: dict[str, tuple] = {}
 
 def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signals=None,
                   mask=None, nc: int = 0, n_sig: int = 0, n_work: int = 0,
-                  passive: bool = False):
+                  passive: bool = False, preview=None):
     """(rhs, outputs) of one full-car system, compiled and cached once per name and law.
 
     A registered law (``law``, ``signals``) is wrapped so that it sees its corner only; a
@@ -452,9 +495,14 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
         Work space the law needs.
     passive : bool
         The passive car (no actuator): the other arguments are ignored.
+    preview : compiled function, optional
+        ``preview(t, i, p, pc, road)``: writes corner i's road preview into its vector before
+        its law runs (:func:`suspensionlab.vehicle.wheelbase.wheelbase_preview`); default
+        :func:`no_preview`.
     """
+    preview = no_preview if preview is None else preview
     key = (name, law, signals, corner_u, corner_signals, passive,
-           None if mask is None else np.asarray(mask).tobytes(), nc, n_sig, n_work)
+           None if mask is None else np.asarray(mask).tobytes(), nc, n_sig, n_work, preview)
     if key in _CACHE:
         return _CACHE[key]
     if passive:
@@ -465,9 +513,10 @@ def compiled_pair(name: str, corner_u=None, corner_signals=None, law=None, signa
             b = dict(LAW=law, SIGNALS=signals)
             corner_u = specialise(_law_u, f"fc_u_{name}", **b)
             corner_signals = specialise(_law_signals, f"fc_sig_{name}", **b)
-        n_wk = N_MEAS + 12 + max(1, n_work)
+        n_wk = N_MEAS + 12 + 4 * max(1, n_work)  # the corners' scratch, one each
         core = specialise(_active_core, f"fc_core_{name}", CORNER_U=corner_u,
-                          CORNER_SIGNALS=corner_signals, MEASURED=mask, NC=nc, N_SIG=n_sig)
+                          CORNER_SIGNALS=corner_signals, MEASURED=mask, NC=nc, N_SIG=n_sig,
+                          PREVIEW=preview)
     rhs = specialise(_rhs, f"fc_rhs_{name}", CORE=core)
     outputs = specialise(_outputs, f"fc_outputs_{name}", CORE=core, N_WK=n_wk)
     _CACHE[key] = (rhs, outputs, n_wk)

@@ -35,14 +35,13 @@ from ..model.layout import DELTA0, FILTERED, KAPPA_RH, KAPPA_ST
 from ..numerics.jit import jit, specialise
 from .fullcar import (
     FC_DIST,
-    FC_HEADER,
     FC_X,
     FC_Y,
     N_ACTIVE,
     N_BODY,
     N_CORNER,
-    N_PC,
     body_point,
+    corner_slot,
 )
 
 #: The full-car system name of the warp-free NAC.
@@ -83,7 +82,7 @@ def filter_rate(x, p, j):
     j : int
         The corner, 0-3.
     """
-    pc = p[FC_HEADER + j * N_PC:FC_HEADER + (j + 1) * N_PC]
+    pc = corner_slot(p, j)
     k = N_BODY + N_CORNER * j
     c0 = N_ACTIVE + NC * j
     xs, _ = body_point(x, p, j)

@@ -51,16 +51,24 @@ class Road4:
         The roads under fl, fr, rl, rr.
     description : str
         One line saying what the road is.
+    speed_mps : float, optional
+        The vehicle speed the road is driven at (m/s), when it has one (an ISO road, an event
+        at a speed): the wheelbase preview's V (vehicle/wheelbase.py). None: not known (the
+        rear wheels need not follow the front ones).
     """
 
     name: str
     roads: tuple[Road, Road, Road, Road]
     description: str = ""
+    speed_mps: float | None = None
 
     def __post_init__(self) -> None:
         if (not isinstance(self.roads, tuple) or len(self.roads) != 4
                 or not all(isinstance(r, Road) for r in self.roads)):
             raise ValueError(f"road4 {self.name!r}: needs four Road objects (fl, fr, rl, rr)")
+        if self.speed_mps is not None:
+            object.__setattr__(self, "speed_mps",
+                               _iso.speed_value("speed_mps (m/s)", self.speed_mps))
 
     def __getitem__(self, wheel: str) -> Road:
         """The road under ``wheel`` ("fl", "fr", "rl" or "rr")."""
@@ -215,7 +223,8 @@ def on_wheels(road: Road, wheels: str | Sequence[str] = "all", speed: float | No
     rear = delayed(road, d)
     roads = tuple((road if w[0] == "f" else rear) if w in chosen else flat() for w in CORNERS)
     when = f", rear {d:g} s later" if d else ""
-    return Road4(f"{road.name}@{label}", roads, f"{road.description} under {label}{when}")
+    return Road4(f"{road.name}@{label}", roads, f"{road.description} under {label}{when}",
+                 None if speed is None else float(speed))
 
 
 def case4(n: int, wheels: str | Sequence[str] = "all", speed: float | None = None,
@@ -335,7 +344,7 @@ def iso(road_class: str, speed: float, length: float, seed: int = 0,
     roads = (left, right, delayed(left, d), delayed(right, d))
     return Road4(f"{base}-{coh}", roads,
                  f"ISO 8608 class {cls} at {v:g} m/s over {float(length):g} m, left/right "
-                 f"{coh} coherence (track {track:g} m), rear {d:g} s later")
+                 f"{coh} coherence (track {track:g} m), rear {d:g} s later", v)
 
 
 def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | float =

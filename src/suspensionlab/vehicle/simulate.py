@@ -52,14 +52,15 @@ from .fullcar import (
     BODY_OUTPUTS,
     CORNER_OUTPUTS,
     FC_CMOD,
+    FC_DELAY,
     FC_DIST,
     FC_HEADER,
     FC_IXX,
     FC_IYY,
     FC_M,
+    FC_STRIDE,
     FC_X,
     FC_Y,
-    N_FC_P,
     N_PC,
     PASSIVE_CORNER_OUTPUTS,
     compiled_pair,
@@ -70,7 +71,8 @@ from .fullcar import (
 from .modal import MODAL_NAC, modal_nac_signals, modal_nac_u
 from .params import CORNERS, FullCarParams, resolve_fullcar_params
 from .result import CORNER_COLUMNS, FullCarResult
-from .road4 import Road4, in_phase
+from .road4 import Road4, in_phase, rear_delay
+from .wheelbase import MPC_WHEELBASE, WHEELBASE_SIGNALS, corner_functions, wheelbase_preview
 
 BODY_STATES = ("heave", "heave_rate", "pitch", "pitch_rate", "roll", "roll_rate")
 MODAL_SKY = "skyhook_modal"
@@ -110,6 +112,11 @@ class FullCarSystem:
         The quarter-car system whose loop the up-front step check linearises.
     controller : Controller, optional
         The registered controller at every corner (None: passive, modal skyhook).
+    gains_of : str, optional
+        The controller whose gain set a bare gain name belongs to (default: ``name``).
+    wheelbase_preview : bool
+        The rear corners' controllers read the front wheels' road wheelbase / speed earlier
+        (:mod:`suspensionlab.vehicle.wheelbase`): the road must know its speed.
     """
 
     name: str
@@ -125,6 +132,8 @@ class FullCarSystem:
     n_work: int
     quarter: str  # the quarter-car system whose loop the step check linearises
     controller: Controller | None = None
+    gains_of: str | None = None
+    wheelbase_preview: bool = False
 
     @property
     def is_controller(self) -> bool:
@@ -143,28 +152,40 @@ class FullCarSystem:
         return fc.replace(**{w: effective_params(self.controller, p)
                              for w, p in zip(CORNERS, fc.corners)})
 
-    def pack(self, fc: FullCarParams) -> np.ndarray:
+    def pack(self, fc: FullCarParams, road: Road4 | None = None) -> np.ndarray:
         """The full car's parameter vector: header, then each corner's packed vector.
+
+        A corner's slot is N_PC entries, or as long as the longest corner's vector where a
+        predictive design's arrays are longer (the stride at ``FC_STRIDE``).
 
         Parameters
         ----------
         fc : FullCarParams
             The car.
+        road : Road4, optional
+            The road (the wheelbase preview's delay (a + b) / its speed; needed then).
         """
-        p = np.zeros(N_FC_P)
+        pcs = [self.corner_pack(prm) for prm in fc.corners]
+        stride = max(N_PC, *(pc.size for pc in pcs))
+        p = np.zeros(FC_HEADER + 4 * stride)
+        p[FC_STRIDE] = stride
+        if self.wheelbase_preview:
+            speed = None if road is None else road.speed_mps
+            if speed is None:
+                raise ValueError(f"{self.name}: the wheelbase preview needs the vehicle speed "
+                                 "and rear wheels that follow the front ones: give a four-wheel "
+                                 "road built at a speed (vehicle.road4: iso, on_wheels(..., "
+                                 "speed=), a spec such as pothole:0.05x2.0@15:wheels=left), not "
+                                 "a Case or one road under the four wheels in phase")
+            p[FC_DELAY] = rear_delay(fc.wheelbase, speed)
         p[FC_M], p[FC_IYY], p[FC_IXX] = fc.body_mass, fc.I_yy, fc.I_xx
         for i, (x, y) in enumerate(fc.positions):
             p[FC_X + i] = x
             p[FC_Y + i] = y
         p[FC_DIST:FC_DIST + 12] = distribution(fc.positions).ravel()
         p[FC_CMOD:FC_CMOD + 3] = fc.modal_sky_gains()
-        for i, prm in enumerate(fc.corners):
-            pc = self.corner_pack(prm)
-            if pc.size > N_PC:  # a predictive design's arrays do not fit a corner's slot
-                raise ValueError(f"{self.name}: this controller runs on the quarter car only "
-                                 "(its design does not fit a corner of the full car; "
-                                 "docs/predictive.md)")
-            p[FC_HEADER + i * N_PC:FC_HEADER + (i + 1) * N_PC] = pc
+        for i, pc in enumerate(pcs):
+            p[FC_HEADER + i * stride:FC_HEADER + i * stride + pc.size] = pc
         return p
 
     def initial_state(self, fc: FullCarParams) -> np.ndarray:
@@ -269,6 +290,25 @@ def _modal_nac() -> FullCarSystem:
         ctrl.state_scale, 4, len(ctrl.state_names), n_wk, "nac", ctrl)
 
 
+def _mpc_wheelbase() -> FullCarSystem:
+    ctrl = get_controller("mpc_preview")
+    law = ctrl.law
+    u, sig = corner_functions(law.law, law.signals, len(ctrl.signal_names))
+    rhs, outputs, n_wk = compiled_pair(MPC_WHEELBASE, corner_u=u, corner_signals=sig,
+                                       mask=law.mask, nc=len(ctrl.state_names),
+                                       n_sig=len(ctrl.signal_names) + len(WHEELBASE_SIGNALS),
+                                       n_work=law.n_work, preview=wheelbase_preview)
+    return FullCarSystem(
+        MPC_WHEELBASE, "constrained MPC at every corner, the rear ones with wheelbase preview "
+        "(the front wheels' road, wheelbase / speed earlier; vehicle/wheelbase.py)",
+        BODY_STATES + corner_names(("xu", "vu", "PL", "Av")) + corner_names(ctrl.state_names),
+        BODY_OUTPUTS + corner_names(CORNER_OUTPUTS + ctrl.signal_names + WHEELBASE_SIGNALS),
+        _compiled(f"fullcar_{MPC_WHEELBASE}", rhs, outputs),
+        lambda prm, c=ctrl: c.parameter_vector(effective_params(c, prm)), ctrl.initial_state,
+        ctrl.state_scale, 4, len(ctrl.state_names), n_wk, ctrl.name, ctrl,
+        gains_of=ctrl.name, wheelbase_preview=True)
+
+
 _COMPILED: dict[tuple[str, Any], Compiled] = {}
 
 
@@ -285,7 +325,7 @@ class _Names(Sequence[str]):
     """The full-car systems' names, read from the controller registry at each access."""
 
     def _names(self) -> tuple[str, ...]:
-        return ("passive", *controller_names(), MODAL_SKY, MODAL_NAC)
+        return ("passive", *controller_names(), MODAL_SKY, MODAL_NAC, MPC_WHEELBASE)
 
     def __getitem__(self, i):
         return self._names()[i]
@@ -301,8 +341,9 @@ class _Names(Sequence[str]):
 
 
 SYSTEM_NAMES: Sequence[str] = _Names()
-"""Every full-car system: the passive car, each registered controller per corner and the
-modal skyhook (a live, read-only view of the registry)."""
+"""Every full-car system: the passive car, each registered controller per corner, the
+modal skyhook, the warp-free NAC and the MPC with wheelbase preview (a live, read-only view
+of the registry)."""
 
 
 def get_full_system(name: str) -> FullCarSystem:
@@ -320,10 +361,10 @@ def get_full_system(name: str) -> FullCarSystem:
     if key not in SYSTEM_NAMES:
         raise ValueError(f"unknown full-car system {name!r}; choose one of "
                          f"{', '.join(SYSTEM_NAMES)}")
-    if key in ("passive", MODAL_SKY, MODAL_NAC):
+    if key in ("passive", MODAL_SKY, MODAL_NAC, MPC_WHEELBASE):
         if key not in _SYSTEMS:
             _SYSTEMS[key] = {"passive": _passive, MODAL_SKY: _modal_sky,
-                             MODAL_NAC: _modal_nac}[key]()
+                             MODAL_NAC: _modal_nac, MPC_WHEELBASE: _mpc_wheelbase}[key]()
         return _SYSTEMS[key]
     ctrl = get_controller(key)
     if ctrl not in _SYSTEMS:  # keyed by the controller: one registered again is rebuilt
@@ -376,7 +417,8 @@ def simulate_full(system: str = "passive", case: int | None = None,
     Parameters
     ----------
     system : str
-        "passive", any registered controller (run at every corner) or "skyhook_modal".
+        "passive", any registered controller (run at every corner), "skyhook_modal",
+        "nac_modal" or "mpc_wheelbase" (:data:`SYSTEM_NAMES`).
     road : Road4 or Road, optional
         A four-wheel road (:mod:`suspensionlab.vehicle.road4`); a Road or ``case`` runs under
         all four wheels in phase (heave input). Default: Case 1 in phase.
@@ -405,7 +447,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
     if method != "rk4" and dt is not None:
         raise ValueError("dt is the step of method='rk4'; dopri5 chooses its own steps "
                          "(bound them with max_step)")
-    with running(sysm.name):  # a bare gain name is the system's own
+    with running(sysm.gains_of or sysm.name):  # a bare gain name is the system's own
         fc = sysm.effective(resolve_fullcar_params(params))
     rd = resolve_road4(case, road)
     for w, p in zip(CORNERS, fc.corners):
@@ -422,7 +464,7 @@ def simulate_full(system: str = "passive", case: int | None = None,
     for prm in dict.fromkeys(fc.corners):  # the corners' loops, linearised at rest
         check_work(sysm.quarter, get_system(sysm.quarter).effective(prm), float(t_out[-1]),
                     t_out.size, bps.size, method, dt, max_step, max_steps, explicit)
-    p = sysm.pack(fc)
+    p = sysm.pack(fc, rd)
     ra = rd.arrays
     comp = sysm.compiled
     detail = ""
