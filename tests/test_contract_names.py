@@ -261,6 +261,30 @@ def test_robust_nac_and_modal_full_car_names():
     assert warp_vector(pos)[0] > 0
 
 
+def test_full_car_mpc_and_wheelbase_preview_names():
+    """Issue 19 item 5: the full-car system ``mpc_wheelbase`` and its per-corner signals
+    ``preview_n``, ``preview_w0``, the per-corner ``mpc`` on the full car, the wheelbase
+    preview's window ``fill_window`` and ``Road4.speed_mps``."""
+    from suspensionlab.vehicle.road4 import Road4, full_road
+    from suspensionlab.vehicle.simulate import SYSTEM_NAMES, get_full_system
+    from suspensionlab.vehicle.wheelbase import (
+        MPC_WHEELBASE,
+        WHEELBASE_SIGNALS,
+        fill_window,
+        preview_samples,
+    )
+
+    assert MPC_WHEELBASE == "mpc_wheelbase" and "mpc_wheelbase" in SYSTEM_NAMES
+    assert "mpc" in SYSTEM_NAMES and "mpc_preview" in SYSTEM_NAMES
+    assert WHEELBASE_SIGNALS == ("preview_n", "preview_w0")
+    assert "preview_n_rl" in get_full_system("mpc_wheelbase").output_names
+    assert preview_samples(0.13, 1000.0) == 130
+    out = np.zeros(400)
+    rd = full_road("pothole:0.04x1.0@15:wheels=left", 0)
+    assert isinstance(rd, Road4) and rd.speed_mps == 15.0
+    assert fill_window(0.2, 0.1, 1000.0, rd.roads[0].arrays, out) == 100
+
+
 def test_preview_hardware_options_and_predictive_controllers():
     from suspensionlab.hardware import Hardware
     from suspensionlab.sim.sampled import simulate_sampled

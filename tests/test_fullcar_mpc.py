@@ -42,7 +42,7 @@ def pothole_runs():
         warnings.simplefilter("ignore", RuntimeWarning)
         return rd, {s: simulate(s, vehicle="full", road=rd, t_end=1.2,
                                 params=FullCarParams() if s == "passive" else fc)
-                    for s in ("passive", "mpc", MPC_WHEELBASE)}
+                    for s in ("passive", "mpc", MPC_WHEELBASE, "nac", "nac_modal")}
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +159,38 @@ def test_warp_on_a_one_sided_pothole(pothole_runs):
     t_out = 0.1 + 2.0 / 15.0 + rear_delay(fc.wheelbase, 15.0)  # the rear wheels out, s
     assert np.abs(f).max() > 100.0  # N: the one-sided input warps the forces
     assert np.abs(f[res.t > t_out + 0.5]).max() < 0.05 * np.abs(f).max()
+
+
+def test_warp_force_against_the_nacs(pothole_runs):
+    """The warp force r.m.s. (w . Ap PL over the record, N) on the one-sided pothole: the
+    per-corner NAC's targets warp and its corners fight (vehicle/modal.py), the warp-free
+    NAC removes the fight from its targets but not from its feedback; the MPC, with no
+    targets, has the least (measured: 2629, 1000, 173 N; docs/vehicle.md)."""
+    _, r = pothole_runs
+
+    def warp_force(res):
+        fc = res.params
+        f = warp(np.stack([res[f"PL_{w}"] * fc.fl.Ap for w in CORNERS], -1), fc.positions)
+        return float(np.sqrt(np.mean(f ** 2)))
+
+    nac, modal, mpc = (warp_force(r[s]) for s in ("nac", "nac_modal", "mpc"))
+    assert mpc < 0.5 * modal and modal < 0.5 * nac
+    assert warp_force(r[MPC_WHEELBASE]) < 0.5 * modal
+
+
+def test_the_lab_and_the_gym_refuse_the_wheelbase_preview_in_one_line():
+    """The lab's full car runs one road in phase under the four wheels, the gym's corners see
+    their own sensors only: neither has what the wheelbase preview needs."""
+    from suspensionlab.apps.lab import core
+    from suspensionlab.gym.full import FullCarEnv, FullCarPolicy
+
+    setup, err = core.validate({"vehicle": "full", "road": "pothole:0.04x1.0@15",
+                                "t_end": "0.2", "ctrl": MPC_WHEELBASE})
+    assert err == {}
+    res, sc, status = core.RunCache().get(setup, MPC_WHEELBASE)
+    assert res is None and "needs the vehicle speed" in status and "\n" not in status
+    with pytest.raises(ValueError, match="front wheels' road"):
+        FullCarPolicy(MPC_WHEELBASE, FullCarEnv(road="iso:C@20:len=20"))
 
 
 def test_reachable_as_every_full_car_system():

@@ -302,7 +302,9 @@ def _rhs(t, ts, x, p, road, dx, wk):
 
 def _outputs(t, x, p, road, out):
     """The system's derived signals at time t (engine signature)."""
-    wk = np.empty(N_WK)
+    # NaN, not np.empty's leftovers: a law that keeps its last call in its scratch (the
+    # MPC's) must not take zeros for a call at t = 0 at rest
+    wk = np.full(N_WK, np.nan)
     dx = np.empty(x.shape[0])
     CORE(t, t, x, p, road, dx, wk, out, True)
 

@@ -3,8 +3,8 @@ wheelbase preview").
 
 A rear wheel rolls over the road its front wheel rolled over wheelbase / speed earlier
 (vehicle/road4.py, :func:`~suspensionlab.vehicle.road4.delayed`): the road under the rear
-wheels is known before they reach it, with no look-ahead sensor (Hac and Youn, J. Sound Vib.
-164(3):528-541, 1993, "wheelbase preview"; a production technique). ``mpc_wheelbase`` runs
+wheels is known before they reach it, with no look-ahead sensor ("wheelbase preview": Louam,
+Wilson and Sharp, Vehicle System Dynamics 17(6):317-336, 1988). ``mpc_wheelbase`` runs
 the constrained MPC of :mod:`suspensionlab.controllers.mpc` (the ``mpc_preview`` design and
 its ``mpc_*`` gains) at every corner; at a rear corner its preview window is filled from the
 front corner on the same side,
