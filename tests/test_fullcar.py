@@ -181,13 +181,10 @@ def test_nac_per_corner_equals_the_quarter_car_nac_and_keeps_its_own_states():
 
 @pytest.mark.parametrize("system", sorted(CONTROLLERS))
 def test_every_registered_controller_runs_per_corner(system):
-    """Each arena controller at every corner, in phase: each corner is its quarter car."""
+    """Each arena controller at every corner, in phase: each corner is its quarter car (the
+    predictive ones too, in a corner slot as long as their design, with no preview)."""
     if system == "hinf":
         pytest.importorskip("slycot")
-    if system in ("lqr_preview", "mpc", "mpc_preview"):  # quarter car only, refused clearly
-        with pytest.raises(ValueError, match="quarter car only"):
-            simulate(system, vehicle="full", case=1, t_end=0.1)
-        return
     q = simulate(system, case=1, t_end=1.0, rtol=1e-8)
     r = simulate(system, vehicle="full", case=1, t_end=1.0, rtol=1e-8)
     for w in CORNERS:
