@@ -13,7 +13,13 @@ ST_C..ST_E, liftoff) of the controllers designed on the nominal plant over n tru
 (:func:`suspensionlab.studies.robustness.variants`, seed 0) on Cases 3 and 4, with Wilson
 intervals. ``front``: the cost weights' trade-off (Wk against tire load) on ISO C at 20 m/s.
 One worker; every row is written as it comes (the CSV is replaced whole each time).
-``tables --out VERDICTS.csv --plants PLANTS.csv`` prints the Markdown tables of the doc.
+``tables --out VERDICTS.csv[,MORE.csv...] --plants PLANTS.csv`` prints the Markdown tables of
+the doc (several verdict CSVs are read as one; a (system, road, seed) row given twice is an
+error). ``--systems`` picks the verdicts' rows: the controllers ``lqr_preview``, ``mpc``,
+``mpc_preview`` with the gains below, or the presets ``nac-robust-1kHz`` (the NAC with the
+delay predictor, the loop it was tuned in: docs/robust.md), ``hardware-1kHz`` (the NAC) and
+``lqr-1kHz`` (the LQR) in the same ECU. ``--first-seed`` starts the ISO seeds there (to add
+seeds to an earlier run).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import warnings
 
 import pandas as pd
 
+from suspensionlab import presets
 from suspensionlab.hardware import Hardware
 from suspensionlab.road import parse_road_spec
 from suspensionlab.scoring.scores import scores
@@ -41,18 +48,31 @@ GAINS = {"mpc": {"mpc.mpc_tire_max": 0.004, "mpc.mpc_accel_max": 1.0},
                          "mpc_preview.mpc_accel_max": 1.0}}
 
 
+#: The presets of the verdict table: (controller, delay predictor), each in the ECU it was
+#: tuned for (the robust NAC with the predictor: docs/robust.md; the others without).
+PRESET_ROWS = {"nac-robust-1kHz": ("nac", True), "hardware-1kHz": ("nac", False),
+               "lqr-1kHz": ("lqr", False)}
+#: The verdicts' default rows, in the order of the doc's table.
+SYSTEMS = ("lqr_preview", "mpc", "mpc_preview")
+
+
 def _run(system: str, road: str, seed: int, plant=None, params=None) -> dict:
     rd = parse_road_spec(road).build(seed)
     speed = float(road.split("@")[1].split(":")[0]) if "@" in road else 20.0
     pv = dict(preview_m=PREVIEW_S * speed, preview_speed_mps=speed) \
         if system.endswith("preview") else {}
-    hw = Hardware.ecu(1000.0, **pv)
+    controller, predictor = PRESET_ROWS.get(system, (system, False))
+    if system in PRESET_ROWS:
+        prm = presets.load(system)
+        hw = Hardware.ecu(1000.0, params=prm, predictor=predictor)
+    else:
+        prm = params if params is not None else GAINS.get(system)
+        hw = Hardware.ecu(1000.0, **pv)
     t_end = 10.0 if road.startswith("iso") else 3.0
-    prm = params if params is not None else GAINS.get(system)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            res = simulate_sampled(system, road=rd, t_end=t_end, hardware=hw, seed=seed,
+            res = simulate_sampled(controller, road=rd, t_end=t_end, hardware=hw, seed=seed,
                                    params=prm, plant_params=plant)
     except SimulationError as exc:
         return {"status": "diverged", "detail": str(exc)[:120]}
@@ -72,13 +92,16 @@ def _write(rows: list[dict], out: str) -> None:
     os.replace(tmp, out)
 
 
-def verdicts(out: str, seeds: int, roads: list[str]) -> None:
+def verdicts(out: str, seeds: int, roads: list[str], systems: tuple[str, ...] = SYSTEMS,
+             first_seed: int = 0) -> None:
     rows = []
     for road in roads:
-        n_seeds = seeds if road.startswith("iso") else 1
-        for seed in range(n_seeds):
+        iso = road.startswith("iso")
+        if not iso and first_seed > 0:  # the Cases run seed 0 only: done by the first run
+            continue
+        for seed in range(first_seed, seeds) if iso else (0,):
             ref = _run("passive", road, seed)
-            for system in ("lqr_preview", "mpc", "mpc_preview"):
+            for system in systems:
                 t = time.time()
                 s = _run(system, road, seed)
                 row = {"system": system, "road": road, "seed": seed,
@@ -132,19 +155,81 @@ def front(out: str, systems: list[str]) -> None:
                 _write(rows, out)
 
 
+#: The robust NAC's violations over the robustness study's 1 000 plants in its loop
+#: (docs/robust.md, "Verdicts": ``robust_study.py robustness --preset nac-robust-1kHz
+#: --predictor -n 1000``): plants that limit-cycle, plants; and its P(liftoff) there.
+ROBUST_PLANTS = (0, 1000)
+ROBUST_LIFTOFF = "P(liftoff) 0.58 [0.55, 0.61] on Cases 1, 3, 4"
+#: The issue's targets: controller -> (label, Wk / passive at most, tire load at most).
+TARGETS = {"mpc": ("MPC, no preview", 0.7, 1.0),
+           "mpc_preview": ("MPC, 0.25 s preview", 0.5, 1.0),
+           "nac-robust-1kHz": ("robust NAC (+ predictor)", None, 1.0)}
+
+
+def read_verdicts(csvs: str) -> pd.DataFrame:
+    """The verdict CSVs (comma-separated paths) as one frame, ``group`` added (the Cases
+    pooled); a (system, road, seed) row in two files is refused."""
+    df = pd.concat([pd.read_csv(f) for f in csvs.split(",")], ignore_index=True)
+    dup = df.duplicated(["system", "road", "seed"])
+    if dup.any():
+        r = df[dup].iloc[0]
+        raise SystemExit(f"verdicts: {r.system} on {r.road} seed {r.seed} is in two CSVs")
+    df["group"] = ["Cases 1, 3, 4" if r.startswith("case") else r for r in df.road]
+    return df
+
+
+def _violations(d: pd.DataFrame) -> int:
+    return int((d.travel_violation.astype(bool) | d.liftoff.astype(bool)).sum())
+
+
 def tables(verdicts_csv: str, plants_csv: str | None) -> None:
     """Markdown tables of docs/predictive.md from the CSVs."""
-    df = pd.read_csv(verdicts_csv)
-    df["group"] = ["Cases 1, 3, 4" if r.startswith("case") else r for r in df.road]
+    df = read_verdicts(verdicts_csv)
+    order = [s for s in SYSTEMS + tuple(PRESET_ROWS) if s in set(df.system)]
+    order += sorted(set(df.system) - set(order))
+    groups = list(dict.fromkeys(df.group))
     print("| controller | roads | runs | Wk r.m.s. / passive (mean, max) | r.m.s. tire load / "
           "passive (mean, max) | travel or liftoff violations |")
     print("|---|---|---|---|---|---|")
-    for (g, system), d in df.groupby(["group", "system"], sort=False):
-        v = int((d.travel_violation.astype(bool) | d.liftoff.astype(bool)).sum())
-        print(f"| `{system}` | {g} | {len(d)} | {d.aw_ratio.mean():.2f}, {d.aw_ratio.max():.2f} "
-              f"| {d.tire_ratio.mean():.2f}, {d.tire_ratio.max():.2f} | {v} of {len(d)} |")
-    if plants_csv:
-        pl = pd.concat([pd.read_csv(f) for f in plants_csv.split(",")])
+    for g in groups:
+        for system in order:
+            d = df[(df.group == g) & (df.system == system)]
+            if d.empty:
+                continue
+            print(f"| `{system}` | {g} | {len(d)} | {d.aw_ratio.mean():.2f}, "
+                  f"{d.aw_ratio.max():.2f} | {d.tire_ratio.mean():.2f}, "
+                  f"{d.tire_ratio.max():.2f} | {_violations(d)} of {len(d)} |")
+    pl = pd.concat([pd.read_csv(f) for f in plants_csv.split(",")]) if plants_csv else None
+    print()
+    print("| controller | target: Wk, tire load | Wk / passive, ISO C 20 m/s (mean, max) | "
+          "tire load / passive, ISO C 20 m/s (mean, max) | Wk, tire load, Cases 1, 3, 4 "
+          "(mean) | violations over 1000 plants (Wilson 95 %) | met |")
+    print("|---|---|---|---|---|---|---|")
+    for system, (label, wk_max, tire_max) in TARGETS.items():
+        c = df[(df.system == system) & (df.road == "iso:C@20")]
+        k = df[(df.system == system) & (df.group == "Cases 1, 3, 4")]
+        if c.empty:
+            continue
+        if system in PRESET_ROWS:
+            lc, n_pl = ROBUST_PLANTS
+            lo, hi = wilson(lc, n_pl)
+            viol = (f"limit cycle {lc} of {n_pl} [{float(lo):.2%}, {float(hi):.2%}]; "
+                    f"{ROBUST_LIFTOFF}")
+        elif pl is not None and system in set(pl.system):
+            g = pl[pl.system == system]
+            n_pl = g["plant"].nunique()
+            kv = int(g.groupby("plant")["violation"].any().sum())
+            lo, hi = wilson(kv, n_pl)
+            viol = f"{kv} of {n_pl} [{float(lo):.2%}, {float(hi):.2%}]"
+        else:
+            viol = "-"
+        ok = (c.tire_ratio.max() <= tire_max) and (wk_max is None or c.aw_ratio.max() <= wk_max)
+        target = f"<= {wk_max}, <= {tire_max}" if wk_max else f"best, <= {tire_max}"
+        print(f"| {label} (`{system}`) | {target} | {c.aw_ratio.mean():.2f}, "
+              f"{c.aw_ratio.max():.2f} | {c.tire_ratio.mean():.2f}, {c.tire_ratio.max():.2f} | "
+              f"{k.aw_ratio.mean():.2f}, {k.tire_ratio.mean():.2f} | {viol} | "
+              f"{'yes' if ok else 'no'} |")
+    if pl is not None:
         print()
         print("| controller | plants | plants with a violation (Case 3 or 4) | Wilson 95 % |")
         print("|---|---|---|---|")
@@ -162,17 +247,22 @@ def main() -> None:
     ap.add_argument("--plants", default=None, help="tables: the plants CSV to read")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)
-    ap.add_argument("--systems", default="mpc,mpc_preview", help="front: the controllers")
+    ap.add_argument("--systems", default=None,
+                    help="front: the controllers (default mpc,mpc_preview); verdicts: the rows "
+                    f"(default {','.join(SYSTEMS)}; also {','.join(PRESET_ROWS)})")
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="verdicts: the first ISO seed (the Cases run only when it is 0)")
     ap.add_argument("--start", type=int, default=0, help="plants: the first plant to run")
     ap.add_argument("--roads", default="case1,case3,case4,iso:C@20,iso:A@20,iso:B@20,"
                     "iso:D@20,iso:C@10,iso:C@30")
     a = ap.parse_args()
+    systems = a.systems.split(",") if a.systems else None
     if a.what == "verdicts":
-        verdicts(a.out, a.seeds, a.roads.split(","))
+        verdicts(a.out, a.seeds, a.roads.split(","), tuple(systems or SYSTEMS), a.first_seed)
     elif a.what == "plants":
         plants(a.out, a.n, a.start)
     elif a.what == "front":
-        front(a.out, a.systems.split(","))
+        front(a.out, systems or ["mpc", "mpc_preview"])
     else:
         tables(a.out, a.plants)
 

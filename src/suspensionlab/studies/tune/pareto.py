@@ -22,6 +22,7 @@ import numpy as np
 
 from ...infra import outdir
 from ...infra.version import provenance, provenance_line
+from ...model.gains import GainError, qualify, running
 from ...scoring.scores import SCORE_LABELS
 from .spec import RATIO_KEYS, TuneSpec
 
@@ -145,8 +146,29 @@ def param_file_text(spec: TuneSpec, row: dict[str, Any],
     if asked:
         lines.append("# trial asked by: " + provenance_line(asked))
     lines.append("# file written by: " + provenance_line())
-    lines += [f"{p} = {float(row[p])!r}" for p in spec.parameters]
+    lines += [f"{param_key(spec, p)} = {float(row[p])!r}" for p in spec.parameters]
     return "\n".join(lines) + "\n"
+
+
+def param_key(spec: TuneSpec, name: str) -> str:
+    """The key of a tuned parameter in a parameter file: its name, or, for a bare gain that
+    several controllers share (``mpc_accel_max`` of ``mpc`` and ``mpc_preview``), the tuned
+    controller's qualified ``"controller.gain"`` (quoted), which every command reads back
+    unambiguously.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        The validated spec (its controller owns the tuned gains).
+    name : str
+        A key of ``spec.parameters``.
+    """
+    try:
+        qualify(name)
+        return name
+    except GainError:  # ambiguous outside the tuned controller's run
+        with running(spec.study.controller):
+            return f'"{qualify(name)}"'
 
 
 def _write_text(out: Path, name: str, text: str) -> None:

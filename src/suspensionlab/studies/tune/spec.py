@@ -26,6 +26,8 @@
     profile = "ecu"            # optional: start from Hardware.ecu(rate_hz)
     rate_hz = 1000.0
     u_max_mA = "rated"         # or a number, or "unlimited"
+    preview_m = 5.0            # optional: the road preview sensor (docs/predictive.md), m;
+    preview_speed_mps = 20.0   # 0.25 s ahead at 20 m/s (at most PV_MAX samples)
 
     [objectives]
     keys = ["aw_rms", "tire_load_rms", "travel_use"]   # arena score keys
@@ -74,6 +76,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from ...controllers import CONTROLLERS
 from ...controllers.registry import require_available
 from ...hardware import PROFILES, Hardware
+from ...hardware.preview import pack_preview
 from ...infra.checks import SpecError, did_you_mean, show, show_path
 from ...model.gains import GainError, owner_of, qualify, running
 from ...model.params import ParameterError, Params, is_parameter, read_toml
@@ -444,7 +447,10 @@ def _check_parameters(spec: TuneSpec) -> None:
             raise SpecError(f"{where}: high - low overflows ({r.low!r} .. {r.high!r})")
         for end in ("low", "high"):
             try:
-                Params().replace(**{name: getattr(r, end)})
+                # a bare gain two controllers share (mpc_* of mpc and mpc_preview) is the
+                # tuned controller's, as in the run
+                with running(spec.study.controller):
+                    Params().replace(**{name: getattr(r, end)})
             except ParameterError as exc:
                 raise SpecError(f"{where}.{end}: not a valid {name} ({exc})") from None
 
@@ -587,6 +593,10 @@ def check_spec(spec: TuneSpec) -> None:
     _check_objectives(spec)
     _check_uncertainty(spec)
     hw = hardware_for(spec, Params())  # the [hardware] table, built as the run will build it
+    try:  # a preview the loop would refuse in every trial is refused here, once
+        pack_preview(hw)
+    except ValueError as exc:
+        raise SpecError(f"hardware.preview_m: {exc}") from None
     _check_size(spec, float(hw.rate_hz))
 
 

@@ -55,6 +55,7 @@ from ...infra import outdir
 from ...infra.checks import SpecError
 from ...infra.parallel import check_reachable, check_workers, connect, pool_size, process_pool
 from ...infra.version import provenance
+from ...model.gains import running
 from ...model.params import ParameterError, Params
 from ...model.valve import rated_current_mA
 from ...road.events import parse_road_spec
@@ -212,7 +213,8 @@ def evaluate(spec: TuneSpec, params: dict[str, float]) -> dict[str, Any]:
     runs: list[dict[str, Any]] = []
     reason = ""
     try:
-        prm = Params().replace(**params)
+        with running(spec.study.controller):  # a bare shared gain is the tuned one's
+            prm = Params().replace(**params)
         hw = hardware_for(spec, prm)
     except (ParameterError, SpecError) as exc:
         prm, hw, reason = None, None, f"parameters refused: {exc}"
