@@ -32,12 +32,14 @@ def test_registered_on_import():
     assert env.unwrapped.action_space.high[0] == pytest.approx(3.7297, rel=1e-3)
 
 
-def test_the_policy_in_the_env_is_the_hardware_loop():
-    """LQR behind the env's sensors, through ControllerPolicy, is the same run as the
-    compiled ECU loop with the Kalman estimator: same currents, same body motion."""
-    env = sg.QuarterCarEnv(road="case1", params=LQR, hardware=QUIET, t_end=1.0)
-    res, _ = sg.episode(env, sg.ControllerPolicy("lqr", env), seed=0)
-    ref = simulate_sampled("lqr", case=1, t_end=1.0, params=LQR, hardware=QUIET)
+@pytest.mark.parametrize("system, params", [("lqr", LQR), ("mpc", None)])
+def test_the_policy_in_the_env_is_the_hardware_loop(system, params):
+    """LQR, and the constrained MPC with its QP (docs/predictive.md), behind the env's
+    sensors through ControllerPolicy, are the same run as the compiled ECU loop with the
+    Kalman estimator: same currents, same body motion."""
+    env = sg.QuarterCarEnv(road="case1", params=params, hardware=QUIET, t_end=1.0)
+    res, _ = sg.episode(env, sg.ControllerPolicy(system, env), seed=0)
+    ref = simulate_sampled(system, case=1, t_end=1.0, params=params, hardware=QUIET)
     n = min(len(res.t), len(ref.t))
     assert np.allclose(res.t[:n], ref.t[:n])
     # (the loop's last u is what it would apply after t_end; the episode ends before)
