@@ -182,6 +182,14 @@ def _violations(d: pd.DataFrame) -> int:
     return int((d.travel_violation.astype(bool) | d.liftoff.astype(bool)).sum())
 
 
+def _met(d: pd.DataFrame, wk_max: float | None, tire_max: float) -> str:
+    """Whether every run of ``d`` is inside the target ("-": no run)."""
+    if d.empty:
+        return "-"
+    ok = d.tire_ratio.max() <= tire_max and (wk_max is None or d.aw_ratio.max() <= wk_max)
+    return "yes" if ok else "no"
+
+
 def tables(verdicts_csv: str, plants_csv: str | None) -> None:
     """Markdown tables of docs/predictive.md from the CSVs."""
     df = read_verdicts(verdicts_csv)
@@ -203,7 +211,7 @@ def tables(verdicts_csv: str, plants_csv: str | None) -> None:
     print()
     print("| controller | target: Wk, tire load | Wk / passive, ISO C 20 m/s (mean, max) | "
           "tire load / passive, ISO C 20 m/s (mean, max) | Wk, tire load, Cases 1, 3, 4 "
-          "(mean) | violations over 1000 plants (Wilson 95 %) | met |")
+          "(mean) | violations over 1000 plants (Wilson 95 %) | met: ISO C 20 m/s; Cases |")
     print("|---|---|---|---|---|---|---|")
     for system, (label, wk_max, tire_max) in TARGETS.items():
         c = df[(df.system == system) & (df.road == "iso:C@20")]
@@ -223,12 +231,11 @@ def tables(verdicts_csv: str, plants_csv: str | None) -> None:
             viol = f"{kv} of {n_pl} [{float(lo):.2%}, {float(hi):.2%}]"
         else:
             viol = "-"
-        ok = (c.tire_ratio.max() <= tire_max) and (wk_max is None or c.aw_ratio.max() <= wk_max)
         target = f"<= {wk_max}, <= {tire_max}" if wk_max else f"best, <= {tire_max}"
         print(f"| {label} (`{system}`) | {target} | {c.aw_ratio.mean():.2f}, "
               f"{c.aw_ratio.max():.2f} | {c.tire_ratio.mean():.2f}, {c.tire_ratio.max():.2f} | "
               f"{k.aw_ratio.mean():.2f}, {k.tire_ratio.mean():.2f} | {viol} | "
-              f"{'yes' if ok else 'no'} |")
+              f"{_met(c, wk_max, tire_max)}; {_met(k, wk_max, tire_max)} |")
     if pl is not None:
         print()
         print("| controller | plants | plants with a violation (Case 3 or 4) | Wilson 95 % |")

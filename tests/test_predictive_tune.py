@@ -134,7 +134,9 @@ def test_tables_join_five_seeds_from_two_csvs(tmp_path, capsys):
     # the target table: the MPC misses Wk <= 0.7; the robust NAC's limit cycle from robust.md
     assert "| MPC, no preview (`mpc`) | <= 0.7, <= 1.0 | 0.75, 0.77 | 1.08, 1.08 |" in out
     line = next(x for x in out.splitlines() if x.startswith("| robust NAC"))
-    assert "limit cycle 0 of 1000 [0.00%, 0.38%]" in line and line.endswith("| yes |")
+    assert "limit cycle 0 of 1000 [0.00%, 0.38%]" in line and line.endswith("| yes; - |")
+    # every run must be inside the target: the MPC's Case 1 is (0.70, 0.90), ISO C is not
+    assert "| 0.70, 0.90 | - | no; yes |" in out
     assert math.isclose(ps.wilson(0, 1000)[1], 0.0038, abs_tol=5e-5)
     # a run in both files is refused, not counted twice
     pd.DataFrame(more + _rows("mpc", "iso:C@20", [4], 0.7, 1.0)).to_csv(b, index=False)
