@@ -19,7 +19,9 @@ error). ``--systems`` picks the verdicts' rows: the controllers ``lqr_preview``,
 ``mpc_preview`` with the gains below, or the presets ``nac-robust-1kHz`` (the NAC with the
 delay predictor, the loop it was tuned in: docs/robust.md), ``hardware-1kHz`` (the NAC) and
 ``lqr-1kHz`` (the LQR) in the same ECU. ``--first-seed`` starts the ISO seeds there (to add
-seeds to an earlier run).
+seeds to an earlier run). ``tunefront --out STUDY/trials.csv --wk-target 0.7`` summarises a
+``suspensionlab tune`` study of the MPC (scripts/predictive/*.toml): its feasible
+(Wk, tire load) front, the target region, the constraints violated.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import time
 import warnings
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from suspensionlab import presets
 from suspensionlab.hardware import Hardware
@@ -247,9 +250,80 @@ def tables(verdicts_csv: str, plants_csv: str | None) -> None:
             print(f"| `{system}` | {n_pl} | {k} | [{float(lo):.1%}, {float(hi):.1%}] |")
 
 
+def tune_front(trials_csv: str, wk_target: float, tire_target: float = 1.0) -> None:
+    """The tuner's trade-off from a study's trials.csv (``suspensionlab tune``): the trials
+    on the (Wk, tire load) front among the feasible ones, whether one reaches the target
+    region, and the constraints the others violate (``c_*`` > 0)."""
+    df = pd.read_csv(trials_csv)
+    df = df[df.state == "COMPLETE"]
+    cons = [c for c in df.columns if c.startswith("c_")]
+    gains = [c for c in df.columns if c.startswith("mpc_")]
+    feas = df[df.feasible.astype(bool)].sort_values("aw_rms")
+    front = feas[[not ((feas.aw_rms <= r.aw_rms) & (feas.tire_load_rms <= r.tire_load_rms)
+                       & ((feas.aw_rms < r.aw_rms) | (feas.tire_load_rms < r.tire_load_rms))
+                       ).any() for r in feas.itertuples()]]
+    print(f"{len(df)} trials, {len(feas)} feasible, {len(front)} on the feasible "
+          "(Wk, tire load) front")
+    print()
+    print("| trial | Wk / passive | tire load / passive | travel use / passive | "
+          + " | ".join(gains) + " |")
+    print("|---" * (4 + len(gains)) + "|")
+    for r in front.itertuples():
+        print(f"| {r.number} | {r.aw_rms:.3f} | {r.tire_load_rms:.3f} | {r.travel_use:.3f} | "
+              + " | ".join(f"{getattr(r, g):.4g}" for g in gains) + " |")
+    inside = feas[(feas.aw_rms <= wk_target) & (feas.tire_load_rms <= tire_target)]
+    held = feas[feas.tire_load_rms <= tire_target]
+    best = held.aw_rms.min() if len(held) else math.nan
+    print()
+    print(f"feasible trials with Wk <= {wk_target} and tire load <= {tire_target}: "
+          f"{len(inside)}; the lowest Wk at tire load <= {tire_target}: {best:.3f}")
+    for name, d in (("all trials", df), (f"trials with Wk <= {wk_target}",
+                                          df[df.aw_rms <= wk_target])):
+        bad = {c[2:]: int((d[c] > 0).sum()) for c in cons}
+        only = {c[2:]: int(((d[c] > 0) & (d[cons].gt(0).sum(axis=1) == 1)).sum())
+                for c in cons}
+        said = ", ".join(f"{k} {v} (alone {only[k]})" for k, v in bad.items() if v)
+        print(f"{name} ({len(d)}): violated {said or 'none'}")
+
+
+def front_figure(png: str, studies: list[str], grid_csv: str) -> None:
+    """Wk against tire load (ratios to passive, ISO C at 20 m/s) of the tuner's trials of
+    each study (``SYSTEM=trials.csv``), feasible filled, with the grid front of ``front``
+    and the target boxes."""
+    grid = pd.read_csv(grid_csv)
+    fig = Figure(figsize=(5.2 * len(studies), 4.4))  # no pyplot: no backend is chosen
+    axes = fig.subplots(1, len(studies), squeeze=False)
+    for ax, item in zip(axes[0], studies, strict=True):
+        system, path = item.split("=", 1)
+        df = pd.read_csv(path)
+        df = df[(df.state == "COMPLETE") & (df.aw_rms < 10)]
+        ok = df.feasible.astype(bool)
+        ax.scatter(df.aw_rms[ok], df.tire_load_rms[ok], s=18, label="tuner, feasible")
+        ax.scatter(df.aw_rms[~ok], df.tire_load_rms[~ok], s=18, facecolors="none",
+                   edgecolors="0.5", label="tuner, infeasible")
+        g = grid[grid.system == system]
+        ax.scatter(g.aw_ratio, g.tire_ratio, marker="x", color="C3",
+                   label="grid (mpc_tire_max, mpc_accel_max), seed 0")
+        wk = TARGETS[system][1]
+        ax.axhline(1.0, color="k", lw=0.6)
+        ax.axvline(wk, color="k", lw=0.6, ls="--")
+        ax.fill_between([0, wk], 0, 1.0, color="C2", alpha=0.12, label="target region")
+        ax.set(xlabel="Wk r.m.s. / passive", ylabel="r.m.s. tire load / passive",
+               title=f"{system}: {len(df)} trials, {int(ok.sum())} feasible",
+               xlim=(0, min(3.0, df.aw_rms.max() * 1.05)), ylim=(0.4, 1.6))
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("verdicts", "plants", "front", "tables"))
+    ap.add_argument("what", choices=("verdicts", "plants", "front", "tables", "tunefront"))
+    ap.add_argument("--png", default=None, help="tunefront: the figure of SYSTEM=trials.csv,...")
+    ap.add_argument("--front", default="docs/predictive_data/front.csv",
+                    help="tunefront: the grid front drawn in the figure")
+    ap.add_argument("--wk-target", type=float, default=0.7,
+                    help="tunefront: the comfort target (Wk / passive)")
     ap.add_argument("--out", default=None, help="the CSV (tables: the verdicts CSV to read)")
     ap.add_argument("--plants", default=None, help="tables: the plants CSV to read")
     ap.add_argument("--seeds", type=int, default=5)
@@ -270,6 +344,13 @@ def main() -> None:
         plants(a.out, a.n, a.start)
     elif a.what == "front":
         front(a.out, systems or ["mpc", "mpc_preview"])
+    elif a.what == "tunefront":
+        for item in a.out.split(","):  # SYSTEM=trials.csv: that system's target
+            system, _, path = item.rpartition("=")
+            print(f"\n{system or path}:")
+            tune_front(path, TARGETS[system][1] if system else a.wk_target)
+        if a.png:
+            front_figure(a.png, a.out.split(","), a.front)
     else:
         tables(a.out, a.plants)
 

@@ -77,7 +77,7 @@ def test_every_default_entry_builds_its_ecu_at_every_rate():
     preview sensor) is a valid Hardware at every rate of the table, so the table is built
     before any run (a preview dict once landed in ``predictor`` and crashed reproduce)."""
     entries = H.default_entries()
-    assert {"lqr_preview", "mpc_preview"} <= {e.system for e in entries}
+    assert {"lqr_preview", "mpc", "mpc_preview"} <= {e.system for e in entries}
     for e in entries:
         for rate in H.RATES_HZ:
             hw = Hardware.ecu(rate, params=e.params, predictor=e.predictor, **e.hardware)
