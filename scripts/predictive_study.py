@@ -258,12 +258,14 @@ def tune_front(trials_csv: str, wk_target: float, tire_target: float = 1.0) -> N
     df = df[df.state == "COMPLETE"]
     cons = [c for c in df.columns if c.startswith("c_")]
     gains = [c for c in df.columns if c.startswith("mpc_")]
-    feas = df[df.feasible.astype(bool)].sort_values("aw_rms")
+    # a trial that drew an earlier one's parameters reuses its result: one point
+    feas = df[df.feasible.astype(bool) & df.same_as.isna()].sort_values("aw_rms")
     front = feas[[not ((feas.aw_rms <= r.aw_rms) & (feas.tire_load_rms <= r.tire_load_rms)
                        & ((feas.aw_rms < r.aw_rms) | (feas.tire_load_rms < r.tire_load_rms))
                        ).any() for r in feas.itertuples()]]
-    print(f"{len(df)} trials, {len(feas)} feasible, {len(front)} on the feasible "
-          "(Wk, tire load) front")
+    print(f"{len(df)} trials ({int(df.same_as.notna().sum())} reusing an earlier one's "
+          f"result), {int(df.feasible.astype(bool).sum())} feasible, {len(front)} on the "
+          "feasible (Wk, tire load) front")
     print()
     print("| trial | Wk / passive | tire load / passive | travel use / passive | "
           + " | ".join(gains) + " |")

@@ -389,7 +389,9 @@ def summary_markdown(df, front, spec: TuneSpec, sessions: list[dict[str, Any]] |
         lines.append("No trial complete yet.")
     lines += ["", "## Constraints", "",
               "Trials violating each (most often first); `only` counts the trials it alone "
-              "made infeasible; `front max` is its largest value on the front (0 = binding).",
+              "made infeasible; `front max` is its largest value on the front (0: at its limit; "
+              "`liftoff`, `limit_cycle` and `diverged` are 0 whenever met, so their 0 is no "
+              "sign of binding).",
               ""]
     lines.append("| constraint | violated | only | median value | front max |")
     lines.append("|---|---|---|---|---|")
