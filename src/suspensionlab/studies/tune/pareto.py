@@ -22,6 +22,7 @@ import numpy as np
 
 from ...infra import outdir
 from ...infra.version import provenance, provenance_line
+from ...model.gains import GainError, qualify, running
 from ...scoring.scores import SCORE_LABELS
 from .spec import RATIO_KEYS, TuneSpec
 
@@ -145,8 +146,29 @@ def param_file_text(spec: TuneSpec, row: dict[str, Any],
     if asked:
         lines.append("# trial asked by: " + provenance_line(asked))
     lines.append("# file written by: " + provenance_line())
-    lines += [f"{p} = {float(row[p])!r}" for p in spec.parameters]
+    lines += [f"{param_key(spec, p)} = {float(row[p])!r}" for p in spec.parameters]
     return "\n".join(lines) + "\n"
+
+
+def param_key(spec: TuneSpec, name: str) -> str:
+    """The key of a tuned parameter in a parameter file: its name, or, for a bare gain that
+    several controllers share (``mpc_accel_max`` of ``mpc`` and ``mpc_preview``), the tuned
+    controller's qualified ``"controller.gain"`` (quoted), which every command reads back
+    unambiguously.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+        The validated spec (its controller owns the tuned gains).
+    name : str
+        A key of ``spec.parameters``.
+    """
+    try:
+        qualify(name)
+        return name
+    except GainError:  # ambiguous outside the tuned controller's run
+        with running(spec.study.controller):
+            return f'"{qualify(name)}"'
 
 
 def _write_text(out: Path, name: str, text: str) -> None:
@@ -367,7 +389,9 @@ def summary_markdown(df, front, spec: TuneSpec, sessions: list[dict[str, Any]] |
         lines.append("No trial complete yet.")
     lines += ["", "## Constraints", "",
               "Trials violating each (most often first); `only` counts the trials it alone "
-              "made infeasible; `front max` is its largest value on the front (0 = binding).",
+              "made infeasible; `front max` is its largest value on the front (0: at its limit; "
+              "`liftoff`, `limit_cycle` and `diverged` are 0 whenever met, so their 0 is no "
+              "sign of binding).",
               ""]
     lines.append("| constraint | violated | only | median value | front max |")
     lines.append("|---|---|---|---|---|")
