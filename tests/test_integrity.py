@@ -265,7 +265,9 @@ def test_ctrl_c_of_a_sweep_is_one_line_and_the_resumed_sweep_is_quiet(tmp_path):
     130, no worker traceback; the rerun finishes with no warning, and neither leaves
     $TMPDIR/dask-scratch-space behind."""
     spec = tmp_path / "s.toml"
-    spec.write_text(SWEEP.format(samples=40))
+    # 200 one-run chunks: with 40, on a loaded machine the sweep could finish between the
+    # first chunk and the signal (exit 0, not 130)
+    spec.write_text(SWEEP.format(samples=200))
     out, tmp = tmp_path / "out", tmp_path / "tmp"
     tmp.mkdir()
     cmd = [sys.executable, "-m", "suspensionlab", "sweep", str(spec), "--out", str(out),
@@ -289,7 +291,7 @@ def test_ctrl_c_of_a_sweep_is_one_line_and_the_resumed_sweep_is_quiet(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "WARNING" not in r.stderr and "still alive" not in r.stderr, r.stderr
     assert list(tmp.iterdir()) == []  # no dask-scratch-space
-    assert len(pd.read_parquet(out / "runs.parquet")) == 40
+    assert len(pd.read_parquet(out / "runs.parquet")) == 200
 
 
 # --- item 16: workers, size, scheduler ------------------------------------------------------
