@@ -46,8 +46,8 @@ from ..sim.results import SimulationError, SimulationInterrupted
 from ..sim.sampled import simulate_sampled
 from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league
+from ..studies.compare.run import TUNED_LOOP, check_loop, loop_words, mismatch_line, plan
 from ..studies.compare.run import compare as run_compare
-from ..studies.compare.run import plan
 from ..studies.compare.verdict import flags as league_flags
 from ..studies.sweep import SweepFailed, run_sweep
 from ..studies.tune import study as tn
@@ -557,7 +557,12 @@ def compare(controllers: str = typer.Option(
                 "tuned", "--gains", help="tuned (default): each controller at the gains its "
                 "tuning study shipped for the budget (docs/baselines.md), hand-picked where "
                 "it has none; hand: every controller at its hand-picked gains (the paper's "
-                "for the NAC) or those of --params")
+                "for the NAC) or those of --params"),
+            hardware: str | None = typer.Option(
+                None, "--hardware", help="the loop (docs/arena.md): ideal (the continuous "
+                "loop), ecu-500Hz, ecu-1kHz or ecu-2kHz (each also with -predictor), as "
+                "`run --hardware`; default: ecu-1kHz with --gains tuned (the loop the "
+                "tuned presets were tuned in), ideal with --gains hand or --vehicle full"),
             ) -> None:
     """The controller arena: every controller on the same plant, roads and scores."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -568,11 +573,21 @@ def compare(controllers: str = typer.Option(
     if vehicle not in ("quarter", "full"):
         _fail(f"--vehicle must be quarter or full (got {vehicle!r})")
     try:
+        loop = check_loop(hardware, "--hardware")
+        if hardware is None:  # each gains judged in the loop they were made for
+            loop = TUNED_LOOP if gains == "tuned" and vehicle == "quarter" else None
+        elif loop is not None and vehicle == "full":
+            raise ValueError(f"--hardware {loop}: the ECU loop runs the quarter car; the "
+                             "full car's league runs in the continuous loop (--hardware "
+                             "ideal)")
         check_workers(workers, "--workers")
-        jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle, gains=gains)
+        jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle, gains=gains,
+                    hardware=loop)
         check_reachable(scheduler)  # before anything is written
     except ValueError as exc:
         _fail(str(exc))
+    if mismatch := mismatch_line(jobs):
+        _say(f"warning: {mismatch}", err=True)
     with contextlib.ExitStack() as held:
         if out is not None:  # one league per folder, replaced whole: refused before the work
             try:
@@ -587,13 +602,13 @@ def compare(controllers: str = typer.Option(
                 df = run_compare(controllers, roads, seeds, budgets, params=prm, workers=workers,
                                  scheduler=scheduler,
                                  progress=lambda done, n: bar.update(task, completed=done),
-                                 vehicle=vehicle, gains=gains)
+                                 vehicle=vehicle, gains=gains, hardware=loop)
             except ValueError as exc:
                 bar.stop()
                 _fail(str(exc))
         lg = league(df, rated_current_mA(prm) if vehicle != "full" else None)
         t = Table(title=Text(f"suspensionlab compare{' --vehicle full' * (vehicle == 'full')}: "
-                             f"{len(df)} runs"))
+                             f"{len(df)} runs in {loop_words(loop, short=True)}"))
         for col in ("road", "budget", "controller", "ok", "Wk rms (m/s^2)",
                     "tire load rms / static load", "peak |ST| (m)", "peak u (mA)",
                     "limit breaches"):

@@ -463,6 +463,30 @@ def check_design_rate(name: str, p_ctrl: np.ndarray, rate_hz: float) -> None:
                          f"to {rate_hz:g} (docs/predictive.md)")
 
 
+def design_at_rate(system: str, params: Params, rate_hz: float) -> Params:
+    """The design parameters of ``system`` at an ECU rate: a controller designed in discrete
+    time (a gain named ``*_rate_hz``, as ``mpc_rate_hz``) is designed at ``rate_hz``, so that
+    :func:`check_design_rate` lets it run; any other controller (and passive) is unchanged.
+
+    Parameters
+    ----------
+    system : str
+        The system ("passive" or a controller name).
+    params : Params
+        Its design parameters.
+    rate_hz : float
+        The ECU's rate, Hz.
+    """
+    sysm = get_system(system)
+    if not sysm.is_controller:
+        return params
+    gains = sysm.controller.gains
+    rates = [g for g in (gains.names() if gains is not None else ()) if g.endswith("_rate_hz")]
+    if not rates:
+        return params
+    return params.replace(**{f"{sysm.name}.{g}": float(rate_hz) for g in rates})
+
+
 def resolve_hardware(hardware, prm: Params, **keywords) -> Hardware:
     """The Hardware of a run: the profile or object given, with the keywords that are not
     None applied over it.

@@ -29,7 +29,6 @@ from typing import Any
 import pandas as pd
 
 from .. import presets
-from ..controllers.registry import get as get_controller
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
 from ..infra.parallel import pool_size, process_pool
@@ -37,7 +36,7 @@ from ..model.params import Params
 from ..road.events import parse_road_spec
 from ..scoring.scores import SCORE_KEYS, empty_scores, scores
 from ..sim.results import SimulationError
-from ..sim.sampled import simulate_sampled
+from ..sim.sampled import design_at_rate, simulate_sampled
 
 #: The roads of the comparison: the paper's Cases and one ISO road (seed 0).
 ROADS = ("case1", "case2", "case3", "case4", "iso:C@20:len=100")
@@ -118,11 +117,7 @@ def at_rate(entry: Entry, rate_hz: float) -> Params:
     rate_hz : float
         The ECU's rate, Hz.
     """
-    if entry.system == "passive":
-        return entry.params
-    gains = get_controller(entry.system).gains
-    rates = [g for g in (gains.names() if gains is not None else ()) if g.endswith("_rate_hz")]
-    return entry.params.replace(**{f"{entry.system}.{g}": float(rate_hz) for g in rates})
+    return design_at_rate(entry.system, entry.params, rate_hz)
 
 
 def _t_end(spec: str) -> float:

@@ -56,7 +56,8 @@ def run_full_job(job, params=None) -> dict[str, Any]:
                                     else None) for w, p in zip(CORNERS, fc.corners)})
     row: dict[str, Any] = {"controller": job.controller, "road": job.road, "seed": job.seed,
                            "budget": job.budget, "t_end_s": job.t_end, "status": "ok",
-                           "detail": "", "vehicle": "full"}
+                           "detail": "", "vehicle": "full",
+                           "loop": "continuous"}
     rd = full_road(job.road, job.seed, fc.wheelbase, 0.5 * (fc.track_f + fc.track_r))
     try:
         res = simulate_full(job.controller, road=rd, t_end=job.t_end, params=fc, dt_out=1e-3,

@@ -32,11 +32,12 @@ from ...infra import outdir
 from ...infra.version import provenance, provenance_line
 from ...model.params import Params
 from ...model.valve import rated_current_mA
+from ...presets import hardware as preset_hardware
 from ...road.events import parse_road_spec
 from ...scoring.comfort import weighting
 from ...scoring.scores import SCORE_KEYS, SCORE_LABELS
 from ...sim.results import SimulationError
-from .run import preset_gains
+from .run import Job, loop_words, mismatch_line, preset_gains, simulate_job
 from .verdict import (
     BREACHES,
     breach_columns,
@@ -64,7 +65,7 @@ def _cell(mean: float, sd: float) -> str:
     return txt + (f" ± {sd:.2g}" if sd > 0 else "")
 
 
-def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS) -> str:
+def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS, loop: str | None = None) -> str:
     """The league as Markdown: one table per budget, one row per road and controller, one
     column per score in ``keys``.
 
@@ -74,6 +75,8 @@ def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS) -> str:
         The league (:func:`league`).
     keys : tuple of str
         The score columns shown.
+    loop : str, optional
+        The loop the runs ran in (a row's ``loop``), named beside each budget.
     """
     out = ["# suspensionlab compare: the league", ""]
     out.append("Mean ± standard deviation over seeds; lower is better for every column. "
@@ -86,7 +89,8 @@ def league_markdown(lg, keys: tuple[str, ...] = TABLE_KEYS) -> str:
                "the valve's rating, time in the air.")
     for budget in dict.fromkeys(lg.budget):
         sub = lg[lg.budget == budget]
-        out += ["", f"## Budget: {budget}", ""]
+        out += ["", f"## Budget: {budget}" + (f", in {loop_words(loop, short=True)}"
+                                              if loop else ""), ""]
         head = (["road", "controller", "finished"] + [SCORE_LABELS[k] for k in keys]
                 + ["limit breaches"])
         out.append("| " + " | ".join(h.replace("|", "\\|") for h in head) + " |")
@@ -413,7 +417,8 @@ def fig_comfort_vs_holding(lg, rt=None):
 
 
 def spectral_runs(controllers, road: str, params=None,
-                  gains: dict[str, str | None] | None = None) -> dict[str, Any]:
+                  gains: dict[str, str | None] | None = None, hardware: str | None = None,
+                  budget: str = "ideal") -> dict[str, Any]:
     """One run per controller (seed 0, ideal budget) on ``road``, keeping the signals.
 
     Parameters
@@ -427,10 +432,25 @@ def spectral_runs(controllers, road: str, params=None,
     gains : dict of str to str, optional
         Controller -> the preset of its gains in the league (its ideal-budget runs'), laid
         over ``params``.
+    hardware : str, optional
+        The league's ECU loop (a profile of :data:`~.run.LOOPS`): each run is the league's
+        own run of ``budget`` (:func:`~.run.simulate_job`); None: the continuous loop, as
+        always.
+    budget : {"ideal", "rated"}
+        The budget of the runs in an ECU loop.
     """
     sp = parse_road_spec(road)
     base = params if isinstance(params, Params) else None
     out = {}
+    if hardware is not None:
+        for c in controllers:
+            job = Job(c, sp.text, 0, budget, sp.default_t_end(),
+                      preset=(gains or {}).get(c), hardware=hardware)
+            try:
+                out[c] = simulate_job(job, base)
+            except (SimulationError, ValueError, TypeError):
+                continue  # reported in the league as diverged/refused
+        return out
     for c in controllers:
         prm = params
         preset = (gains or {}).get(c)
@@ -450,6 +470,19 @@ FULL_CAR_HEADER = (
     "four corners; supply power: the sum (docs/vehicle.md).")
 
 
+def league_loop(df) -> str | None:
+    """The loop of a league's rows (their ``loop``; None if they do not say).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The runs (:func:`suspensionlab.compare`).
+    """
+    if "loop" not in df or not len(df):
+        return None
+    return ", ".join(dict.fromkeys(str(x) for x in df.loop))
+
+
 def _gains_section(df) -> list[str]:
     if "gains" not in df:
         return []
@@ -458,13 +491,21 @@ def _gains_section(df) -> list[str]:
         return []
     tuned = g[g != "hand"]
     out = ["## Gains", ""]
+    loop = league_loop(df)
     if len(tuned):
         out.append("Each controller runs at its **tuned gains** where a tuning study shipped "
                    "them (presets of `suspensionlab tune` in the 1 kHz ECU loop, on the "
                    "NAC's roads and constraints: docs/baselines.md, docs/hardware.md), and at "
                    "its hand-picked gains otherwise; `--gains hand` runs every controller at "
-                   "its hand-picked gains (the paper's for the NAC). The tuned presets were "
-                   "tuned in the sampled ECU loop and run here in the continuous loop.")
+                   "its hand-picked gains (the paper's for the NAC)."
+                   + (f" Every run here is in {loop_words(loop)}." if loop and "," not in loop
+                      else ""))
+        bad = mismatch_line(df)
+        if bad:
+            out += ["", f"**Not in the loop they were tuned in:** {bad}."]
+        other = _budget_mismatches(df)
+        if other:
+            out += ["", other]
     else:
         out.append("Every controller runs at its hand-picked gains (`--gains hand`, or "
                    "`--params`); the default league (`--gains tuned`) runs each at its tuned "
@@ -476,6 +517,24 @@ def _gains_section(df) -> list[str]:
             "hand-picked" if x == "hand" else (f"`{x}`" if x != "-" else x) for x in cells)
             + " |")
     return out + [""]
+
+
+def _budget_mismatches(df) -> str:
+    """One line naming the presets run at a budget other than the one they were tuned for
+    (the NAC's rated preset serves both budgets), "" if none."""
+    seen = []
+    for g, b in dict.fromkeys(zip(df.gains, df.budget)):
+        if not isinstance(g, str) or g == "hand":
+            continue
+        try:
+            hw = preset_hardware(g)
+        except ValueError:  # a broken provenance: the Gains table names the preset anyway
+            continue
+        if hw is not None and (hw.u_max_mA is None) != (b == "ideal"):
+            seen.append(f"`{g}` (tuned with the current "
+                        + ("unlimited" if hw.u_max_mA is None else "at its rating")
+                        + f", run here at the {b} budget)")
+    return "Tuned for the other budget: " + ", ".join(seen) + "." if seen else ""
 
 
 def league_document(df, lg, rt, figures: dict[str, str], prov: dict[str, Any] | None = None,
@@ -501,9 +560,16 @@ def league_document(df, lg, rt, figures: dict[str, str], prov: dict[str, Any] | 
     """
     prm = params or Params()
     rating = rated_current_mA(prm)
+    loop = league_loop(df)
     out = ["# suspensionlab compare: the league", "",
-           "**Provenance.** " + provenance_line(prov) + ".", "",
-           "## Verdict", "", verdict(rt, rating), ""]
+           "**Provenance.** " + provenance_line(prov) + ".", ""]
+    if loop:
+        out += [f"**Loop.** Every run is in {loop_words(loop)}"
+                + (" (`--hardware ideal`)." if loop == "continuous" else
+                   f" (`--hardware {loop}`; passive, which samples nothing, runs as the "
+                   "tuner's passive reference; the sensor noise is seeded with the road's "
+                   "seed)."), ""]
+    out += ["## Verdict", "", verdict(rt, rating), ""]
     iso = [r for r in dict.fromkeys(df.road) if str(r).lower().startswith("iso")]
     if iso:
         out += ["## What the records resolve", ""]
@@ -533,7 +599,8 @@ def league_document(df, lg, rt, figures: dict[str, str], prov: dict[str, Any] | 
                 "lower tire load). Limit breaches (any seed; the value flagged `!`): "
                 + "; ".join(BREACHES.values()) + f" (the rating: {rating:.3g} mA).", ""]
         for budget in dict.fromkeys(rt.budget):
-            out += [f"### Budget: {budget}", ""]
+            out += [f"### Budget: {budget}" + (f", in {loop_words(loop, short=True)}"
+                                               if loop else ""), ""]
             for road in dict.fromkeys(rt[rt.budget == budget].road):
                 out += [f"#### {road}", ""] + ratio_markdown(rt, budget, road) + [""]
     if figures:
@@ -545,7 +612,7 @@ def league_document(df, lg, rt, figures: dict[str, str], prov: dict[str, Any] | 
                        name.startswith("relative") else ""), "",
                     f"[![{name}]({png})]({png})", "", f"Files: [{png}]({png}), [SVG]({svg}).",
                     ""]
-    out += [league_markdown(lg).replace("# suspensionlab compare: the league",
+    out += [league_markdown(lg, loop=loop).replace("# suspensionlab compare: the league",
                                         "## Absolute scores", 1).replace("\n## Budget",
                                                                          "\n### Budget")]
     return "\n".join(out).rstrip("\n") + "\n"
@@ -590,7 +657,10 @@ def write_league(df, out: str | Path, params=None,
     # a league is replaced as a whole or not at all: built in a temporary sibling, swapped in
     with outdir.command_output(out, "compare", whole=True) as out, \
             outdir.staged(out, "compare") as stage:
-        spectral = (spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params, gains)
+        loop = league_loop(df)
+        ecu = loop if loop and loop != "continuous" and "," not in loop else None
+        spectral = (spectral_runs(list(dict.fromkeys(df.controller)), iso[0], params, gains,
+                                  hardware=ecu, budget=spec_budget)
                     if iso and vehicle != "full" else {})
         if spectral:
             figs["psd"] = (fig_psd, (spectral, iso[0]))

@@ -10,11 +10,23 @@ piston, and runs once with the valve current unlimited (``"ideal"``, as in the p
 limited to the current that opens the spool as far as a real valve of this actuator's size
 opens at its rated current (:func:`rated_current_mA`, ``"rated"``). A run that diverges, or
 that the engine refuses up front, is a row with its status, not a crash.
+
+Loops (``hardware``): the continuous loop (``None`` or ``"ideal"``: the controller sees the
+true state at once, :func:`suspensionlab.simulate`), or an ECU profile of
+:data:`suspensionlab.hardware.PROFILES` (``"ecu-1kHz"``: one sample of delay, realistic
+sensor noise, 12-bit ADC, the Kalman estimator; :func:`suspensionlab.sim.sampled.simulate_sampled`).
+In an ECU loop the budget maps onto the ECU exactly as a tuning spec's ``[hardware]`` table
+does (:func:`league_hardware`: rated, the rated current and the 12-bit DAC; ideal, the
+current unlimited and no DAC), the sensor noise is seeded with the road's seed, and passive
+(no controller, nothing sampled) runs as the tuner's passive reference does, continuously.
+A tuned preset is fairly judged in the loop it was tuned in (:func:`preset_loop`); the
+command line's league runs there by default.
 """
 
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,20 +35,24 @@ import numpy as np
 
 from ...api import simulate
 from ...controllers.registry import require_available, run_registered, snapshot
+from ...hardware import PROFILES, Hardware
 from ...infra.checks import check_work_size
 from ...infra.parallel import check_workers, connect, pool_size, process_pool
 from ...model.params import Params, read_toml
 from ...model.valve import rated_current_mA
 from ...presets import PresetError, resolve_params
+from ...presets import hardware as preset_hardware
 from ...presets import names as preset_names
 from ...presets import path as preset_path
 from ...road.events import parse_road_spec
 from ...scoring.scores import SCORE_KEYS, empty_scores, scores
 from ...sim.results import SimulationError
+from ...sim.sampled import design_at_rate, simulate_sampled
 from ...sim.systems import SYSTEMS
 from ...vehicle.params import resolve_fullcar_params
 from ...vehicle.road4 import parse_full_spec
 from ...vehicle.simulate import SYSTEM_NAMES
+from ..tune.spec import hardware_from_table
 from .full import run_full_job
 
 BUDGETS = ("ideal", "rated")
@@ -57,6 +73,179 @@ TUNED_PRESETS = {**{(c, b): f"{c}-{b}" for c in ("skyhook", "groundhook", "hybri
                     for b in BUDGETS},
                  ("lqr", "rated"): "lqr-1kHz",
                  ("nac", "ideal"): "hardware-1kHz", ("nac", "rated"): "hardware-1kHz"}
+
+
+#: the loops a league runs in: the continuous loop ("ideal") or an ECU profile
+#: (:data:`suspensionlab.hardware.PROFILES`, as ``suspensionlab run --hardware``)
+LOOPS = PROFILES
+#: the loop the tuned presets were tuned in (scripts/baselines, scripts/hardware: the 1 kHz
+#: ECU), where the command line's league judges them by default
+TUNED_LOOP = "ecu-1kHz"
+#: what each budget sets in an ECU loop, as the tuning specs' ``[hardware]`` tables do
+#: (scripts/baselines/*_ideal.toml, *_rated.toml; :func:`league_hardware`)
+BUDGET_HARDWARE = {"ideal": {"u_max_mA": "none", "dac_bits": "none"},
+                   "rated": {"u_max_mA": "rated"}}
+#: the Hardware fields a budget sets: not part of what makes one loop another
+BUDGET_FIELDS = ("u_max_mA", "dac_bits")
+
+
+def check_loop(hardware: str | None, what: str = "hardware") -> str | None:
+    """The league's loop as a profile name, None for the continuous loop (``None`` or
+    ``"ideal"``); anything else is refused with one line naming ``what`` and the choices.
+
+    Parameters
+    ----------
+    hardware : str or None
+        A name of :data:`LOOPS` (case-insensitive), or None.
+    what : str
+        The name in the message (``"--hardware"`` on the command line).
+    """
+    if hardware is None:
+        return None
+    key = ({k.lower(): k for k in LOOPS}.get(hardware.strip().lower())
+           if isinstance(hardware, str) else None)
+    if key is None:
+        raise ValueError(f"{what} must be one of {', '.join(LOOPS)} (ideal: the continuous "
+                         f"loop) (got {hardware!r})")
+    return None if key == "ideal" else key
+
+
+def league_hardware(hardware: str | None, budget: str, params: Params) -> Hardware | None:
+    """The :class:`~suspensionlab.hardware.Hardware` of a league's run: the profile with the
+    budget's ``[hardware]`` fields over it (:data:`BUDGET_HARDWARE`), made by the function
+    that makes a tuning spec's loop
+    (:func:`suspensionlab.studies.tune.spec.hardware_from_table`); None in the continuous
+    loop.
+
+    Parameters
+    ----------
+    hardware : str or None
+        A profile of :data:`LOOPS` (None or "ideal": the continuous loop).
+    budget : {"ideal", "rated"}
+        The current budget.
+    params : Params
+        The run's parameters (the rated current depends on them).
+    """
+    profile = check_loop(hardware)
+    if profile is None:
+        return None
+    if budget not in BUDGET_HARDWARE:
+        raise ValueError(f"unknown budget {budget!r}; choose from {', '.join(BUDGETS)}")
+    return hardware_from_table({"profile": profile, **BUDGET_HARDWARE[budget]}, params)
+
+
+def loop_label(hardware: str | None) -> str:
+    """The loop's name in a league's rows (``loop``): "continuous" or the profile.
+
+    Parameters
+    ----------
+    hardware : str or None
+        A profile of :data:`LOOPS`, or None.
+    """
+    return check_loop(hardware) or "continuous"
+
+
+def loop_words(hardware: str | None, short: bool = False) -> str:
+    """The loop in words, for the league's text: "the continuous loop" or, e.g., "the 1 kHz
+    ECU loop: one sample of delay, sensor noise, Kalman estimator".
+
+    Parameters
+    ----------
+    hardware : str or None
+        A profile of :data:`LOOPS`, a row's ``loop`` ("continuous"), or None.
+    short : bool
+        Only the name ("the 1 kHz ECU loop", "... with the delay predictor"): a heading's.
+    """
+    if hardware is None or str(hardware).lower() == "continuous":
+        return "the continuous loop"
+    profile = check_loop(hardware)
+    if profile is None:
+        return "the continuous loop"
+    hw = Hardware.profile(profile)
+    rate = float(hw.rate_hz)
+    txt = f"{rate / 1000:g} kHz" if rate >= 1000 else f"{rate:g} Hz"
+    delay = hw.delay_samples
+    if short:
+        return f"the {txt} ECU loop" + (" with the delay predictor" if hw.predictor else "")
+    return (f"the {txt} ECU loop: {'one' if delay == 1 else delay} sample{'s' * (delay != 1)}"
+            " of delay, sensor noise, Kalman estimator"
+            + (", delay predictor" if hw.predictor else ""))
+
+
+def _same_loop(a: Hardware, b: Hardware) -> bool:
+    drop = set(BUDGET_FIELDS)
+    return ({k: v for k, v in a.model_dump().items() if k not in drop}
+            == {k: v for k, v in b.model_dump().items() if k not in drop})
+
+
+@functools.cache
+def preset_loop(name: str) -> str:
+    """The loop preset ``name`` was tuned in, as a league's ``loop``: the profile of
+    :data:`LOOPS` whose ECU its provenance's ``hardware`` is (the budget's fields aside:
+    :data:`BUDGET_FIELDS`), "continuous" if it records none, else the loop described.
+
+    Parameters
+    ----------
+    name : str
+        A preset name (:func:`suspensionlab.presets.names`).
+    """
+    hw = preset_hardware(name)
+    if hw is None:
+        return "continuous"
+    for p in LOOPS:
+        if p != "ideal" and _same_loop(hw, Hardware.profile(p)):
+            return p
+    return hw.describe()
+
+
+def _gains_and_loops(runs) -> list[tuple[Any, str]]:
+    if hasattr(runs, "columns"):  # a DataFrame of rows
+        if "gains" not in runs or "loop" not in runs:
+            return []
+        return list(zip(runs.gains, runs.loop))
+    return [(j.preset or "hand", loop_label(j.hardware)) for j in runs]
+
+
+def loop_mismatches(runs) -> dict[str, list[str]]:
+    """The tuned presets of a league that run in another loop than the one they were tuned
+    in: preset loop -> the presets (sorted), empty if every preset is at home.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame or sequence of Job
+        The rows of :func:`compare` (columns ``gains`` and ``loop``), or its plan.
+    """
+    out: dict[str, set[str]] = {}
+    for g, loop in _gains_and_loops(runs):
+        if isinstance(g, str) and g != "hand" and g in preset_names():
+            home = preset_loop(g)
+            if home != loop:
+                out.setdefault(home, set()).add(g)
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def mismatch_line(runs) -> str:
+    """One line saying which tuned presets run outside the loop they were tuned in ("" if
+    none): the Gains table's note and the command line's warning.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame or sequence of Job
+        The rows of :func:`compare`, or its plan.
+    """
+    bad = loop_mismatches(runs)
+    if not bad:
+        return ""
+    here = ", ".join(dict.fromkeys(str(loop) for _, loop in _gains_and_loops(runs)))
+    n = sum(map(len, bad.values()))
+    home = next(iter(bad))
+    return ("; ".join(f"the tuned preset{'s' * (len(v) > 1)} {', '.join(v)} "
+                      f"{'were' if len(v) > 1 else 'was'} tuned in the {k} loop"
+                      for k, v in bad.items())
+            + f" and run{'s' * (n == 1)} here in the {here} loop, not the loop "
+            f"{'they were' if n > 1 else 'it was'} tuned in"
+            + (f" (`--hardware {home}` judges {'them' if n > 1 else 'it'} there)"
+               if home in LOOPS else ""))
 
 
 def tuned_preset(controller: str, budget: str) -> str | None:
@@ -107,6 +296,9 @@ class Job:
     preset : str, optional
         The preset whose gains this run uses over the league's params (:data:`TUNED_PRESETS`);
         None: the params' own (hand-picked) gains.
+    hardware : str, optional
+        The loop: an ECU profile of :data:`LOOPS` (:func:`league_hardware`); None: the
+        continuous loop.
     """
 
     controller: str
@@ -116,6 +308,7 @@ class Job:
     t_end: float
     vehicle: str = "quarter"  # or "full": the full car (suspensionlab.studies.compare.full)
     preset: str | None = None  # the preset of tuned gains laid over the params (None: hand)
+    hardware: str | None = None  # the ECU profile of the loop (None: the continuous loop)
 
 
 #: the vehicles of the arena ("quarter" is the default)
@@ -140,7 +333,8 @@ def _names(value: Sequence[str] | str, what: str) -> list[str]:
 
 def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: int = 1,
          budgets: Sequence[str] | str = BUDGETS, t_end: float | None = None,
-         vehicle: str = "quarter", gains: str = "hand") -> list[Job]:
+         vehicle: str = "quarter", gains: str = "hand",
+         hardware: str | None = None) -> list[Job]:
     """Every run of a league, validated before any work: an unknown controller, a malformed
     road spec, a bad seed count or budget is refused with one line naming the culprit.
     ``vehicle="full"``: the full car's systems and road specs (``:wheels=``,
@@ -163,11 +357,18 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
     gains : {"hand", "tuned"}
         The controllers' gains: the params' own, or each controller's tuned preset for the
         budget (:func:`tuned_preset`; the quarter car only: the full car keeps the params').
+    hardware : str, optional
+        The loop: None or "ideal", the continuous loop; an ECU profile of :data:`LOOPS`
+        (the quarter car only).
     """
     if gains not in GAINS:
         raise ValueError(f"gains must be one of {', '.join(GAINS)} (got {gains!r})")
     if vehicle not in VEHICLES:
         raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
+    loop = check_loop(hardware)
+    if loop is not None and vehicle == "full":
+        raise ValueError(f"hardware {loop!r}: the ECU loop runs the quarter car; the full "
+                         "car's league runs in the continuous loop (hardware ideal)")
     systems, parse = (SYSTEM_NAMES, parse_full_spec) if vehicle == "full" else (SYSTEMS,
                                                                                 parse_road_spec)
     ctrls = [c.lower() for c in _names(controllers, "controllers")]
@@ -216,7 +417,8 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
                     tuned = (tuned_preset(c, b) if gains == "tuned" and vehicle == "quarter"
                              else None)
                     jobs.append(Job(c, sp.text if vehicle == "quarter" else text.strip(),
-                                    s if own is None else own, b, float(end), vehicle, tuned))
+                                    s if own is None else own, b, float(end), vehicle, tuned,
+                                    loop))
     if len(jobs) > 100_000:
         raise ValueError(f"the league has {len(jobs)} runs; at most 100000")
     return jobs
@@ -236,25 +438,56 @@ def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
     if job.vehicle == "full":
 
         return run_full_job(job, params)
+    row: dict[str, Any] = {"controller": job.controller, "road": job.road, "seed": job.seed,
+                           "budget": job.budget, "t_end_s": job.t_end, "status": "ok",
+                           "detail": "", "gains": job.preset or "hand",
+                           "loop": loop_label(job.hardware)}
+    try:
+        res = simulate_job(job, params)
+    except SimulationError as exc:
+        row.update(status="diverged", detail=str(exc)[:300], **empty_scores())
+        return row
+    except (ValueError, TypeError) as exc:  # refused up front (e.g. a step the explicit
+        # engine cannot take; in the ECU loop, an option simulate_sampled refuses)
+        if isinstance(exc, TypeError) and job.hardware is None:
+            raise  # the continuous loop as it always was: a TypeError is a bug, not a row
+        row.update(status="refused", detail=str(exc)[:300], **empty_scores())
+        return row
+    row.update(scores(res))
+    return row
+
+
+def simulate_job(job: Job, params: Params | None = None):
+    """The simulation of one quarter-car arena run, with its signals (:func:`run_job` scores
+    it; the league's spectral figures draw it).
+
+    The continuous loop: :func:`suspensionlab.simulate` on a 1 ms grid. An ECU loop:
+    :func:`suspensionlab.sim.sampled.simulate_sampled` in :func:`league_hardware` (a design
+    rate gain at the ECU's rate, :func:`suspensionlab.sim.sampled.design_at_rate`), the
+    sensor noise seeded with the road's seed, as a tuning trial runs; passive (nothing to
+    sample) as the tuner's passive reference, continuously.
+
+    Parameters
+    ----------
+    job : Job
+        The run (``vehicle="quarter"``).
+    params : Params, optional
+        The parameters (default: the calibrated defaults); the budget sets ``u_max_mA``.
+    """
     prm = params or Params()
     if job.preset is not None:  # the tuned gains over the league's plant
         prm = prm.replace(**preset_gains(job.preset))
     # the budget owns the current limit: "ideal" is unlimited whatever params say
     prm = prm.replace(u_max_mA=rated_current_mA(prm) if job.budget == "rated" else None)
-    row: dict[str, Any] = {"controller": job.controller, "road": job.road, "seed": job.seed,
-                           "budget": job.budget, "t_end_s": job.t_end, "status": "ok",
-                           "detail": "", "gains": job.preset or "hand"}
     road = parse_road_spec(job.road).build(job.seed)
-    try:
-        res = simulate(job.controller, road=road, t_end=job.t_end, params=prm, dt_out=1e-3)
-    except SimulationError as exc:
-        row.update(status="diverged", detail=str(exc)[:300], **empty_scores())
-        return row
-    except ValueError as exc:  # refused up front (e.g. a step the explicit engine cannot take)
-        row.update(status="refused", detail=str(exc)[:300], **empty_scores())
-        return row
-    row.update(scores(res))
-    return row
+    hw = league_hardware(job.hardware, job.budget, prm)
+    if hw is None or job.controller == "passive":
+        return simulate(job.controller, road=road, t_end=job.t_end, params=prm, dt_out=1e-3)
+    with warnings.catch_warnings():  # a limit cycle shows in the scores (current, comfort)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return simulate_sampled(job.controller, road=road, t_end=job.t_end,
+                                params=design_at_rate(job.controller, prm, float(hw.rate_hz)),
+                                hardware=hw, seed=int(job.seed))
 
 
 def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
@@ -262,7 +495,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
             budgets: Sequence[str] | str = BUDGETS, params: Params | dict | None = None,
             t_end: float | None = None, workers: int = 2, scheduler: str | None = None,
             progress: Callable[[int, int], None] | None = None, vehicle: str = "quarter",
-            gains: str = "hand"):
+            gains: str = "hand", hardware: str | None = None):
     """Run the arena and return one row per run as a pandas DataFrame.
 
     Parameters
@@ -295,11 +528,18 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         budget (:data:`TUNED_PRESETS`, laid over ``params``), the hand-picked ones where it
         has none. The ``gains`` column of the rows names the preset used. The command line's
         default is ``"tuned"``.
+    hardware : str, optional
+        The loop: None or ``"ideal"`` (the default), the continuous loop; an ECU profile of
+        :data:`LOOPS` (``"ecu-1kHz"``, as ``suspensionlab run --hardware``), each budget
+        mapped onto it as the tuning specs map theirs (:func:`league_hardware`), the sensor
+        noise seeded with the road's seed. The ``loop`` column of the rows names it. The
+        command line's default with ``--gains tuned`` is :data:`TUNED_LOOP`, where the
+        presets were tuned (:func:`preset_loop`).
 
     Returns
     -------
     pandas.DataFrame
-        controller, road, seed, budget, t_end_s, status, detail and the scores
+        controller, road, seed, budget, t_end_s, status, detail, gains, loop and the scores
         (:data:`suspensionlab.scoring.scores.SCORE_KEYS`), in the order of the plan.
 
     Examples
@@ -317,7 +557,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         prm = resolve_fullcar_params(params)
     else:
         prm = resolve_params(params)
-    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle, gains)
+    jobs = plan(controllers, roads, seeds, budgets, t_end, vehicle, gains, hardware)
     check_workers(workers)  # at most MAX_WORKERS, and never more processes than runs
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     done = 0

@@ -29,6 +29,7 @@ import numpy as np
 
 from ...model.params import Params
 from ...model.valve import rated_current_mA
+from .run import loop_words
 
 #: scores shown as ratios to passive (lower is better for each)
 RATIO_KEYS = ("aw_rms", "vdv", "tire_load_rms", "st_peak")
@@ -126,6 +127,8 @@ def ratio_table(df, rating_mA: float | None = None):
             row[f"breach_{b}"] = bool(g[f"breach_{b}"].any())
         if "gains" in g:
             row["gains"] = str(g["gains"].iloc[0])
+        if "loop" in g:
+            row["loop"] = str(g["loop"].iloc[0])
         rows.append(row)
     return rank_and_pareto(pd.DataFrame(rows))
 
@@ -282,7 +285,8 @@ def verdict(rt, rating_mA: float | None = None) -> str:
     """The league's verdict in one paragraph, generated from :func:`ratio_table`: per budget,
     who is most comfortable on the ISO roads (or over all roads) within the limits, at what
     cost in tire load, current and travel, where the NAC stands, the Pareto set, and the
-    controllers that breach a limit.
+    controllers that breach a limit; the loop the runs ran in (their ``loop``) beside each
+    budget.
 
     Parameters
     ----------
@@ -296,13 +300,15 @@ def verdict(rt, rating_mA: float | None = None) -> str:
                 "to --controllers).")
     rating = rated_current_mA(Params()) if rating_mA is None else float(rating_mA)
     roads, where = focus_roads(rt)
+    loops = list(dict.fromkeys(str(x) for x in rt.loop)) if "loop" in rt else []
+    in_loop = f", in {loop_words(loops[0])}" if len(loops) == 1 else ""
     parts = []
     for budget in dict.fromkeys(rt.budget):
         s = summary_rows(rt, roads, budget)
         act = s[(s.controller != "passive")]
         adm = act[act.admissible].sort_values("aw_rms")
         label = (f"the valve current limited to its rating ({rating:.3g} mA)"
-                 if budget == "rated" else "the valve current unlimited")
+                 if budget == "rated" else "the valve current unlimited") + in_loop
         if adm.empty:
             parts.append(f"**{budget.capitalize()} budget** ({label}): no active controller "
                          f"stays inside the travel and pressure limits on {where}.")

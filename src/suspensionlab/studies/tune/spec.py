@@ -665,10 +665,30 @@ def hardware_for(spec: TuneSpec, prm: Params):
     prm : Params
         The parameters of the trial (a rated current depends on them).
     """
+    return hardware_from_table(spec.hardware, prm)
+
+
+def hardware_from_table(table: dict[str, Any], prm: Params):
+    """The :class:`~suspensionlab.hardware.Hardware` of a ``[hardware]`` table (module
+    docstring: an optional ``profile``, ``"ecu"`` or a name of
+    :data:`~suspensionlab.hardware.PROFILES`, then Hardware fields over it; ``u_max_mA =
+    "rated"`` is :func:`suspensionlab.model.valve.rated_current_mA` of ``prm``, ``"none"``
+    unsets a field): how a tuning spec and the league (``compare(hardware=...)``) make
+    their loop.
+
+    Raises SpecError naming ``hardware.<field>``.
+
+    Parameters
+    ----------
+    table : dict
+        The ``[hardware]`` table.
+    prm : Params
+        The parameters of the run (a rated current depends on them).
+    """
     from pydantic import ValidationError
 
 
-    table = dict(spec.hardware)
+    table = dict(table)
     profile = table.pop("profile", None)
     base: dict[str, Any] = {}
     if profile is not None:
