@@ -39,7 +39,7 @@ CLI = {
     "reproduce": {"--out", "--params", "--quick"},
     "sweep": {"--out", "--scheduler", "--workers"},
     "compare": {"--budgets", "--controllers", "--out", "--params", "--roads", "--scheduler",
-                "--seeds", "--vehicle", "--workers", "--gains"},
+                "--seeds", "--vehicle", "--workers", "--gains", "--hardware"},
     "tune": {"--export", "--out", "--scheduler", "--workers"},
     "lab": {"--host", "--port", "--open"},
 }
@@ -226,6 +226,36 @@ def test_issue20_league_provenance_and_tuned_names():
     assert record_resolution(60.0)["df_hz"] > 0
     assert controller_colour("nac") and controller_label("lqr") == "LQR"
     assert callable(closest_trials) and callable(no_feasible_note)
+
+
+def test_issue20_league_in_the_ecu_loop_names():
+    """Issue 20 item 10 (fair baselines): compare(hardware=), Job.hardware (last, with a
+    default), the loops and the loop helpers of the league."""
+    import inspect
+
+    from suspensionlab.studies.compare.run import (
+        LOOPS,
+        TUNED_LOOP,
+        Job,
+        league_hardware,
+        loop_mismatches,
+        loop_words,
+        mismatch_line,
+        preset_loop,
+        simulate_job,
+    )
+    from suspensionlab.studies.tune.spec import hardware_from_table
+
+    sig = inspect.signature(compare).parameters
+    assert sig["hardware"].default is None and sig["gains"].default == "hand"
+    assert list(Job.__dataclass_fields__) == ["controller", "road", "seed", "budget", "t_end",
+                                              "vehicle", "preset", "hardware"]
+    assert LOOPS[0] == "ideal" and "ecu-1kHz" in LOOPS and TUNED_LOOP == "ecu-1kHz"
+    assert preset_loop("hardware-1kHz") == TUNED_LOOP
+    assert league_hardware("ecu-1kHz", "rated", Params()) == hardware_from_table(
+        {"profile": "ecu", "rate_hz": 1000.0, "u_max_mA": "rated"}, Params())
+    assert loop_words(None) == "the continuous loop"
+    assert callable(loop_mismatches) and callable(mismatch_line) and callable(simulate_job)
 
 
 def test_lab_url_query_keys():
