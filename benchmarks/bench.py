@@ -100,15 +100,19 @@ def reproduce_time(quick: bool) -> None:
 
 
 def league_time() -> None:
-    """Wall time of the arena's default league and of a 5-seed ISO 8608 league (2 workers)."""
+    """Wall time of the arena's default league (continuous, hand gains; and the command
+    line's: tuned gains in the 1 kHz ECU loop) and of a 5-seed ISO 8608 league (2 workers)."""
     from suspensionlab import compare
-    from suspensionlab.studies.compare.run import DEFAULT_CONTROLLERS
+    from suspensionlab.studies.compare.run import DEFAULT_CONTROLLERS, TUNED_LOOP
 
-    for label, roads, seeds in (("default league", None, 1),
-                                ("5-seed ISO league (A-D at 20 m/s, 100 m)",
-                                 [f"iso:{c}@20:len=100" for c in "ABCD"], 5)):
+    for label, roads, seeds, kw in (
+            ("default league", None, 1, {}),
+            ("default league, tuned gains in the 1 kHz ECU loop", None, 1,
+             {"gains": "tuned", "hardware": TUNED_LOOP}),
+            ("5-seed ISO league (A-D at 20 m/s, 100 m)",
+             [f"iso:{c}@20:len=100" for c in "ABCD"], 5, {})):
         t0 = time.perf_counter()
-        kw = {} if roads is None else {"roads": roads}
+        kw = kw if roads is None else {"roads": roads, **kw}
         df = compare(DEFAULT_CONTROLLERS, seeds=seeds, workers=2, **kw)
         dt = time.perf_counter() - t0
         print(f"compare, {label}: {len(df)} runs in {dt:.1f} s ({len(df) / dt:.1f} runs/s)",
