@@ -506,6 +506,15 @@ def _gains_section(df) -> list[str]:
         other = _budget_mismatches(df)
         if other:
             out += ["", other]
+        if loop and loop != "continuous":
+            hand: dict[str, list[str]] = {}
+            for (c, b), x in g.items():
+                if c != "passive" and x == "hand":
+                    hand.setdefault(c, []).append(b)
+            if hand:
+                out += ["", "At hand-picked gains (chosen for the continuous loop; no tuned "
+                        "preset for the budget) in this ECU loop: "
+                        + ", ".join(f"{c} ({', '.join(b)})" for c, b in hand.items()) + "."]
     else:
         out.append("Every controller runs at its hand-picked gains (`--gains hand`, or "
                    "`--params`); the default league (`--gains tuned`) runs each at its tuned "
