@@ -82,7 +82,7 @@ LOOPS = PROFILES
 #: ECU), where the command line's league judges them by default
 TUNED_LOOP = "ecu-1kHz"
 #: what each budget sets in an ECU loop, as the tuning specs' ``[hardware]`` tables do
-#: (scripts/baselines/*_ideal.toml, *_rated.toml; :func:`league_hardware`)
+#: (``scripts/baselines/*_ideal.toml``, ``*_rated.toml``; :func:`league_hardware`)
 BUDGET_HARDWARE = {"ideal": {"u_max_mA": "none", "dac_bits": "none"},
                    "rated": {"u_max_mA": "rated"}}
 #: the Hardware fields a budget sets: not part of what makes one loop another
