@@ -116,6 +116,19 @@ def test_the_cli_default_league_runs_the_tuned_presets_in_the_ecu_loop(tmp_path)
     assert np.allclose(df.aw_rms, runs.aw_rms, rtol=1e-12)
 
 
+def test_the_cli_default_ecu_league_leaves_out_the_untuned_and_says_so(tmp_path):
+    r = CliRunner().invoke(app, ["compare", "--roads", "case1", "--budgets", "rated",
+                                 "--workers", "2", "--out", str(tmp_path / "lg")])
+    assert r.exit_code == 0, r.output
+    assert "note: lk, annc left out of the default league in the 1 kHz ECU loop" in r.stderr
+    runs = pd.read_csv(tmp_path / "lg" / "runs.csv")
+    assert sorted(runs.controller) == sorted(["passive", "skyhook", "groundhook", "hybrid",
+                                              "lqr", "nac"])
+    assert (runs.status == "ok").all(), runs[["controller", "status", "detail"]]
+    assert set(runs.gains) == {"hand", "skyhook-rated", "groundhook-rated", "hybrid-rated",
+                               "lqr-rated", "hardware-1kHz"}
+
+
 def test_a_preset_run_outside_its_loop_is_named_and_warned(tmp_path):
     r = CliRunner().invoke(app, ["compare", "--controllers", "passive,skyhook", "--roads",
                                  "case1", "--budgets", "rated", "--workers", "1",

@@ -218,7 +218,8 @@ def test_issue20_league_provenance_and_tuned_names():
     assert provenance_line().startswith("suspensionlab ")
     assert GAINS == ("tuned", "hand") and tuned_preset("skyhook", "rated") == "skyhook-rated"
     assert {"skyhook-rated", "groundhook-rated", "hybrid-rated"} <= set(presets.names())
-    assert set(TUNED_PRESETS.values()) >= {"hardware-1kHz", "lqr-1kHz"}
+    assert "hardware-1kHz" in set(TUNED_PRESETS.values())
+    assert {"hardware-1kHz", "lqr-1kHz", "lqr-rated", "lqr-ideal"} <= set(presets.names())
     df = compare(["passive", "skyhook"], ["case1"], budgets="rated", workers=1, gains="tuned",
                  t_end=0.5)
     rt = ratio_table(df)

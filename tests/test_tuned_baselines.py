@@ -51,9 +51,10 @@ TUNED = sorted({p for p in R.TUNED_PRESETS.values() if p in presets.names()})
 
 
 def test_the_default_leagues_baselines_have_tuned_presets():
-    for c in ("skyhook", "groundhook", "hybrid"):
-        assert R.tuned_preset(c, "rated") == f"{c}-rated"
-    assert R.tuned_preset("lqr", "rated") == "lqr-1kHz"
+    for c in ("skyhook", "groundhook", "hybrid", "lqr"):
+        for b in ("ideal", "rated"):
+            assert R.tuned_preset(c, b) == f"{c}-{b}"
+    assert R.tuned_preset("lqr", "rated") == "lqr-rated"  # 600 trials: better than lqr-1kHz
     assert R.tuned_preset("nac", "rated") == "hardware-1kHz"
     assert R.tuned_preset("annc", "rated") is None  # no study: hand-picked
 
@@ -105,3 +106,13 @@ def test_the_league_says_which_gains_each_controller_ran_at():
     assert "--gains hand" in md
     doc = json.loads(json.dumps(presets.provenance("skyhook-rated")))
     assert doc["spec"] == "scripts/baselines/skyhook_rated.toml"
+
+
+def test_the_default_ecu_league_is_the_controllers_with_tuned_gains():
+    """In the ECU loop the command line's default league leaves out the controllers with no
+    gains tuned for it (at their continuous-loop gains lk and annc limit-cycle at amperes),
+    and says so; the continuous loop keeps the whole default league."""
+    assert R.default_controllers(None) == R.DEFAULT_CONTROLLERS
+    ecu = R.default_controllers(R.TUNED_LOOP)
+    assert ecu == ("passive", "skyhook", "groundhook", "hybrid", "lqr", "nac")
+    assert all(R.tuned_preset(c, b) for c in ecu[1:] for b in R.BUDGETS)

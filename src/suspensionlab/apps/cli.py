@@ -46,7 +46,15 @@ from ..sim.results import SimulationError, SimulationInterrupted
 from ..sim.sampled import simulate_sampled
 from ..sim.systems import SYSTEMS
 from ..studies.compare.league import league, write_league
-from ..studies.compare.run import TUNED_LOOP, check_loop, loop_words, mismatch_line, plan
+from ..studies.compare.run import (
+    DEFAULT_CONTROLLERS,
+    TUNED_LOOP,
+    check_loop,
+    default_controllers,
+    loop_words,
+    mismatch_line,
+    plan,
+)
 from ..studies.compare.run import compare as run_compare
 from ..studies.compare.verdict import flags as league_flags
 from ..studies.sweep import SweepFailed, run_sweep
@@ -533,9 +541,11 @@ def sweep(spec: Path = typer.Argument(..., metavar="SPEC", help="sweep spec (TOM
 
 
 @app.command()
-def compare(controllers: str = typer.Option(
-                "passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc", "--controllers",
-                help="comma-separated systems (suspensionlab.sim.systems.SYSTEMS)"),
+def compare(controllers: str | None = typer.Option(
+                None, "--controllers",
+                help="comma-separated systems (suspensionlab.sim.systems.SYSTEMS); default "
+                "passive,skyhook,groundhook,hybrid,lqr,lk,nac,annc, and in an ECU loop those "
+                "of them with tuned gains for every budget (lk and annc have none)"),
             roads: str = typer.Option(
                 "case1,case2,case3,case4,bump:0.05x2.5@20,iso:C@20:len=1200", "--roads",
                 help="comma-separated road specs: case1..case4, iso:C@20[:len=200:seed=3], "
@@ -581,6 +591,12 @@ def compare(controllers: str = typer.Option(
                              "full car's league runs in the continuous loop (--hardware "
                              "ideal)")
         check_workers(workers, "--workers")
+        if controllers is None:
+            controllers = ",".join(default_controllers(loop))
+            if left := [c for c in DEFAULT_CONTROLLERS if c not in controllers.split(",")]:
+                _say(f"note: {', '.join(left)} left out of the default league in "
+                     f"{loop_words(loop, short=True)}: no gains tuned for it (name them in "
+                     "--controllers to run them at their hand-picked gains)", err=True)
         jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle, gains=gains,
                     hardware=loop)
         check_reachable(scheduler)  # before anything is written

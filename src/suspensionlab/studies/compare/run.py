@@ -66,12 +66,12 @@ DEFAULT_SEEDS = 3
 #: controller has none) or "hand" (the hand-picked defaults of Params: the paper's for the NAC)
 GAINS = ("tuned", "hand")
 #: (controller, budget) -> the preset of its tuned gains: each baseline tuned for each
-#: budget (scripts/baselines); the NAC and the rated LQR by the hardware study
-#: (docs/hardware.md: the same loop, roads and constraints), the NAC for the rated current
-#: only (its preset serves both budgets)
+#: budget (scripts/baselines; the rated LQR's 600-trial study found a better trial, 0.997 x
+#: passive, than the hardware study's lqr-1kHz, 1.18 x); the NAC by the hardware study
+#: (docs/hardware.md: the same loop, roads and constraints), for the rated current only
+#: (its preset serves both budgets)
 TUNED_PRESETS = {**{(c, b): f"{c}-{b}" for c in ("skyhook", "groundhook", "hybrid", "lqr", "hinf")
                     for b in BUDGETS},
-                 ("lqr", "rated"): "lqr-1kHz",
                  ("nac", "ideal"): "hardware-1kHz", ("nac", "rated"): "hardware-1kHz"}
 
 
@@ -87,6 +87,24 @@ BUDGET_HARDWARE = {"ideal": {"u_max_mA": "none", "dac_bits": "none"},
                    "rated": {"u_max_mA": "rated"}}
 #: the Hardware fields a budget sets: not part of what makes one loop another
 BUDGET_FIELDS = ("u_max_mA", "dac_bits")
+
+
+def default_controllers(loop: str | None) -> tuple[str, ...]:
+    """The command line's default league for ``loop``: :data:`DEFAULT_CONTROLLERS` in the
+    continuous loop; in an ECU loop, those with tuned gains for every budget (and passive).
+    ``lk`` and ``annc`` have none: at their hand-picked gains (made for the continuous loop)
+    they limit-cycle at 13-23 A in the 1 kHz loop, which costs minutes of integration per
+    run and says nothing about the controllers (docs/arena.md, "The loop").
+
+    Parameters
+    ----------
+    loop : str or None
+        The league's loop (:func:`check_loop`): None for the continuous loop.
+    """
+    if loop is None:
+        return DEFAULT_CONTROLLERS
+    return tuple(c for c in DEFAULT_CONTROLLERS
+                 if c == "passive" or all(tuned_preset(c, b) for b in BUDGETS))
 
 
 def check_loop(hardware: str | None, what: str = "hardware") -> str | None:
