@@ -1,5 +1,5 @@
 """The MPC on the full car, with and without wheelbase preview, against the passive car, the
-per-corner NAC and the warp-free NAC (docs/vehicle.md section 12, docs/predictive.md "The full
+per-corner NAC and the warp-free NAC (docs/vehicle.md section 14, docs/predictive.md "The full
 car: wheelbase preview").
 
     nice -n 10 python scripts/vehicle_mpc.py [--seeds 0,1,2] [--t-end-iso 3]
