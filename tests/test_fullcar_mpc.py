@@ -188,7 +188,7 @@ def test_the_lab_and_the_gym_refuse_the_wheelbase_preview_in_one_line():
                                 "t_end": "0.2", "ctrl": MPC_WHEELBASE})
     assert err == {}
     res, sc, status = core.RunCache().get(setup, MPC_WHEELBASE)
-    assert res is None and "needs the vehicle speed" in status and "\n" not in status
+    assert res is None and "needs rear wheels that follow the front ones" in status and "\n" not in status
     with pytest.raises(ValueError, match="front wheels' road"):
         FullCarPolicy(MPC_WHEELBASE, FullCarEnv(road="iso:C@20:len=20"))
 
@@ -203,10 +203,42 @@ def test_reachable_as_every_full_car_system():
 
 
 def test_a_road_without_speed_is_refused():
-    with pytest.raises(ValueError, match="needs the vehicle speed"):
+    with pytest.raises(ValueError, match="needs rear wheels that follow the front ones"):
         simulate(MPC_WHEELBASE, vehicle="full", case=1, t_end=0.1)
-    with pytest.raises(ValueError, match="needs the vehicle speed"):
+    with pytest.raises(ValueError, match="needs rear wheels that follow the front ones"):
         simulate(MPC_WHEELBASE, vehicle="full", road=case4(1, "left"), t_end=0.1)
+
+
+@pytest.mark.parametrize("wheels", ["front", "rear", "fl", "rl", "fr"])
+def test_a_road_whose_rear_wheels_do_not_follow_the_front_is_refused(wheels):
+    """Under the front wheels only the rear roads stay flat: a preview of the front road
+    would be a phantom pothole (it moved the rear-left corner 8.9 mm on a flat road); under
+    the rear wheels only the preview would be empty. Both are refused, before any work."""
+    rd = full_road(f"pothole:0.05x2.0@15:t0=0.1:wheels={wheels}", 0)
+    assert rd.speed_mps == 15.0 and rd.rear_delay_s is None
+    with pytest.raises(ValueError, match="needs rear wheels that follow the front ones"):
+        get_full_system(MPC_WHEELBASE).pack(FullCarParams(), rd)
+    for ok in ("left", "right", "all"):
+        assert full_road(f"pothole:0.05x2.0@15:wheels={ok}", 0).rear_delay_s == \
+            pytest.approx(2.6 / 15.0, rel=1e-15)
+
+
+def test_the_preview_delay_is_the_cars_own_wheelbase():
+    """A road built for another wheelbase is refused (the preview would read the wrong
+    stretch: 1.9 m/s off for a 3.2 m car on a 2.6 m road); built for the car, it is used."""
+    fc = FullCarParams().replace(a=1.6, b=1.6)
+    sysm = get_full_system(MPC_WHEELBASE)
+    with pytest.raises(ValueError, match="build the road with wheelbase=3.2"):
+        sysm.pack(fc, on_wheels(pothole(0.05, 2.0, 15.0), "left", speed=15.0))
+    p = sysm.pack(fc, on_wheels(pothole(0.05, 2.0, 15.0), "left", speed=15.0, wheelbase=3.2))
+    assert p[FC_DELAY] == pytest.approx(3.2 / 15.0, rel=1e-15)
+
+
+def test_its_name_is_taken():
+    from suspensionlab.controllers import register
+
+    with pytest.raises(ValueError, match="mpc_wheelbase"):
+        register(MPC_WHEELBASE, law=None)
 
 
 def test_road_speed_is_carried_and_checked():

@@ -61,7 +61,7 @@ ENTRY_POINT_GROUP = "suspensionlab.controllers"
 _REGISTRY: dict[str, Controller] = {}
 _BUILTIN: set[str] = set()
 _PLUGINS_LOADED = False
-_RESERVED = ("passive", "skyhook_modal", "nac_modal")
+_RESERVED = ("passive", "skyhook_modal", "nac_modal", "mpc_wheelbase")
 
 
 def _check_name(name: Any) -> str:

@@ -53,14 +53,19 @@ class Road4:
         One line saying what the road is.
     speed_mps : float, optional
         The vehicle speed the road is driven at (m/s), when it has one (an ISO road, an event
-        at a speed): the wheelbase preview's V (vehicle/wheelbase.py). None: not known (the
-        rear wheels need not follow the front ones).
+        at a speed). None: not known.
+    rear_delay_s : float, optional
+        When each rear wheel's road is its side's front road that much later (s: the
+        wheelbase / speed the road was built with), that delay: what the wheelbase preview
+        (vehicle/wheelbase.py) may read ahead. None: a rear road is not its front road
+        delayed (a pothole under the front wheels only, under one rear wheel, or no speed).
     """
 
     name: str
     roads: tuple[Road, Road, Road, Road]
     description: str = ""
     speed_mps: float | None = None
+    rear_delay_s: float | None = None
 
     def __post_init__(self) -> None:
         if (not isinstance(self.roads, tuple) or len(self.roads) != 4
@@ -69,6 +74,10 @@ class Road4:
         if self.speed_mps is not None:
             object.__setattr__(self, "speed_mps",
                                _iso.speed_value("speed_mps (m/s)", self.speed_mps))
+        if self.rear_delay_s is not None:
+            object.__setattr__(self, "rear_delay_s",
+                               check_range("rear_delay_s (s)", self.rear_delay_s, gt=0.0,
+                                           le=1e3))
 
     def __getitem__(self, wheel: str) -> Road:
         """The road under ``wheel`` ("fl", "fr", "rl" or "rr")."""
@@ -223,8 +232,11 @@ def on_wheels(road: Road, wheels: str | Sequence[str] = "all", speed: float | No
     rear = delayed(road, d)
     roads = tuple((road if w[0] == "f" else rear) if w in chosen else flat() for w in CORNERS)
     when = f", rear {d:g} s later" if d else ""
+    # each rear road is its front road d later only where a side has both wheels or neither
+    follows = d > 0.0 and all(("f" + side in chosen) == ("r" + side in chosen)
+                              for side in ("l", "r"))
     return Road4(f"{road.name}@{label}", roads, f"{road.description} under {label}{when}",
-                 None if speed is None else float(speed))
+                 None if speed is None else float(speed), d if follows else None)
 
 
 def case4(n: int, wheels: str | Sequence[str] = "all", speed: float | None = None,
@@ -344,7 +356,7 @@ def iso(road_class: str, speed: float, length: float, seed: int = 0,
     roads = (left, right, delayed(left, d), delayed(right, d))
     return Road4(f"{base}-{coh}", roads,
                  f"ISO 8608 class {cls} at {v:g} m/s over {float(length):g} m, left/right "
-                 f"{coh} coherence (track {track:g} m), rear {d:g} s later", v)
+                 f"{coh} coherence (track {track:g} m), rear {d:g} s later", v, d)
 
 
 def from_spec(text: str, wheels: str | Sequence[str] = "all", coherence: str | float =

@@ -71,7 +71,7 @@ from .fullcar import (
 from .modal import MODAL_NAC, modal_nac_signals, modal_nac_u
 from .params import CORNERS, FullCarParams, resolve_fullcar_params
 from .result import CORNER_COLUMNS, FullCarResult
-from .road4 import Road4, in_phase, rear_delay
+from .road4 import Road4, in_phase
 from .wheelbase import MPC_WHEELBASE, WHEELBASE_SIGNALS, corner_functions, wheelbase_preview
 
 BODY_STATES = ("heave", "heave_rate", "pitch", "pitch_rate", "roll", "roll_rate")
@@ -170,14 +170,22 @@ class FullCarSystem:
         p = np.zeros(FC_HEADER + 4 * stride)
         p[FC_STRIDE] = stride
         if self.wheelbase_preview:
-            speed = None if road is None else road.speed_mps
-            if speed is None:
-                raise ValueError(f"{self.name}: the wheelbase preview needs the vehicle speed "
-                                 "and rear wheels that follow the front ones: give a four-wheel "
-                                 "road built at a speed (vehicle.road4: iso, on_wheels(..., "
-                                 "speed=), a spec such as pothole:0.05x2.0@15:wheels=left), not "
-                                 "a Case or one road under the four wheels in phase")
-            p[FC_DELAY] = rear_delay(fc.wheelbase, speed)
+            delay = None if road is None else road.rear_delay_s
+            if delay is None:
+                raise ValueError(f"{self.name}: the wheelbase preview needs rear wheels that "
+                                 "follow the front ones (each rear road its side's front road "
+                                 "wheelbase / speed later): give a four-wheel road built so "
+                                 "(vehicle.road4: iso, on_wheels(..., speed=) on whole sides, "
+                                 "a spec such as pothole:0.05x2.0@15:wheels=left), not a Case, "
+                                 "one road in phase, or an event under front or rear wheels "
+                                 "only")
+            want = fc.wheelbase / road.speed_mps
+            if abs(delay - want) > 1e-9 * max(1.0, want):
+                raise ValueError(f"{self.name}: the road's rear wheels follow {delay:g} s "
+                                 f"later but this car's wheelbase ({fc.wheelbase:g} m) at "
+                                 f"{road.speed_mps:g} m/s takes {want:g} s: build the road "
+                                 f"with wheelbase={fc.wheelbase:g}")
+            p[FC_DELAY] = delay
         p[FC_M], p[FC_IYY], p[FC_IXX] = fc.body_mass, fc.I_yy, fc.I_xx
         for i, (x, y) in enumerate(fc.positions):
             p[FC_X + i] = x
