@@ -63,9 +63,18 @@ def test_ecu_loop_compiled_once_for_every_controller():
     assert not np.array_equal(a["u"], b["u"])
 
 
-def test_warm_up_refuses_an_unknown_group_first():
+def test_warm_up_refuses_an_unknown_group_first(monkeypatch):
+    """Refused before any group runs: no simulation (and so no compile) happens."""
+    from suspensionlab.studies.paper import experiments
+
+    ran = []
+    monkeypatch.setattr(experiments, "simulate", lambda *a, **k: ran.append(a))
+    monkeypatch.setattr(experiments, "simulate_sampled", lambda *a, **k: ran.append(a))
     with pytest.raises(ValueError, match="unknown group 'ecu_nope'"):
         warm_up(("closed_loop", "ecu_nope"))
+    assert ran == []
+    warm_up(("closed_loop",))
+    assert ran  # the patch sees a group that runs
     assert {g for w in DEFAULT_WARM for g in w} <= set(WARM_GROUPS)
 
 
