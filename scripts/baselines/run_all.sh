@@ -4,8 +4,10 @@
 # default league's first). Resumable: rerun the same command; a finished study only rewrites
 # its outputs. Then: python scripts/baselines/pick_presets.py OUT_DIR
 #   sh scripts/baselines/run_all.sh OUT_DIR
-# The LQR's rated-budget preset is the hardware study's lqr-1kHz (scripts/hardware/lqr_1kHz.toml:
-# the same loop, roads and constraints); lqr_rated.toml re-runs it on this folder's ranges.
+# The LQR's rated-budget preset is lqr-rated (lqr_rated.toml, 600 trials), which found a better
+# trial than the hardware study's lqr-1kHz (scripts/hardware/lqr_1kHz.toml, 120 trials).
+# A study run in the background of a non-interactive shell ignores SIGINT: stop it with SIGTERM
+# (the finished trials are kept; the same command resumes it).
 set -e
 OUT=${1:-tune_baselines}
 mkdir -p "$OUT"
