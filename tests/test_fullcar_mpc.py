@@ -188,7 +188,8 @@ def test_the_lab_and_the_gym_refuse_the_wheelbase_preview_in_one_line():
                                 "t_end": "0.2", "ctrl": MPC_WHEELBASE})
     assert err == {}
     res, sc, status = core.RunCache().get(setup, MPC_WHEELBASE)
-    assert res is None and "needs rear wheels that follow the front ones" in status and "\n" not in status
+    assert res is None and "\n" not in status
+    assert "needs rear wheels that follow the front ones" in status
     with pytest.raises(ValueError, match="front wheels' road"):
         FullCarPolicy(MPC_WHEELBASE, FullCarEnv(road="iso:C@20:len=20"))
 
