@@ -103,7 +103,11 @@ def league_time() -> None:
     """Wall time of the arena's default league (continuous, hand gains; and the command
     line's: tuned gains in the 1 kHz ECU loop) and of a 5-seed ISO 8608 league (2 workers)."""
     from suspensionlab import compare
-    from suspensionlab.studies.compare.run import DEFAULT_CONTROLLERS, TUNED_LOOP
+    from suspensionlab.studies.compare.run import (
+        DEFAULT_CONTROLLERS,
+        TUNED_LOOP,
+        default_controllers,
+    )
 
     for label, roads, seeds, kw in (
             ("default league", None, 1, {}),
@@ -113,7 +117,9 @@ def league_time() -> None:
              [f"iso:{c}@20:len=100" for c in "ABCD"], 5, {})):
         t0 = time.perf_counter()
         kw = kw if roads is None else {"roads": roads, **kw}
-        df = compare(DEFAULT_CONTROLLERS, seeds=seeds, workers=2, **kw)
+        # the command line's ECU league leaves out the controllers with no tuned gains
+        who = default_controllers(kw.get("hardware"))
+        df = compare(who if kw else DEFAULT_CONTROLLERS, seeds=seeds, workers=2, **kw)
         dt = time.perf_counter() - t0
         print(f"compare, {label}: {len(df)} runs in {dt:.1f} s ({len(df) / dt:.1f} runs/s)",
               flush=True)

@@ -235,6 +235,13 @@ def test_the_preview_delay_is_the_cars_own_wheelbase():
     assert p[FC_DELAY] == pytest.approx(3.2 / 15.0, rel=1e-15)
 
 
+def test_a_rear_delay_without_a_speed_is_refused():
+    with pytest.raises(ValueError, match="rear_delay_s needs speed_mps"):
+        Road4("x", case4(1).roads, "", None, 0.17)
+    slow = on_wheels(pothole(0.05, 2.0, 15.0), "all", speed=0.002)  # 1300 s to the rear
+    assert slow.rear_delay_s == pytest.approx(1300.0)
+
+
 def test_its_name_is_taken():
     from suspensionlab.controllers import register
 

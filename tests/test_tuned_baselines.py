@@ -59,7 +59,7 @@ def test_the_default_leagues_baselines_have_tuned_presets():
     assert R.tuned_preset("annc", "rated") is None  # no study: hand-picked
 
 
-@pytest.mark.parametrize("name", [n for n in TUNED if n not in ("hardware-1kHz", "lqr-1kHz")])
+@pytest.mark.parametrize("name", [n for n in TUNED if n != "hardware-1kHz"])
 def test_each_tuned_preset_is_a_trial_of_its_study_with_provenance(name):
     doc = presets.provenance(name)
     for key in ("spec", "spec_text", "seed", "study", "trial", "objectives", "constraints",

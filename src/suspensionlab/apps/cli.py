@@ -595,8 +595,9 @@ def compare(controllers: str | None = typer.Option(
             controllers = ",".join(default_controllers(loop))
             if left := [c for c in DEFAULT_CONTROLLERS if c not in controllers.split(",")]:
                 _say(f"note: {', '.join(left)} left out of the default league in "
-                     f"{loop_words(loop, short=True)}: no gains tuned for it (name them in "
-                     "--controllers to run them at their hand-picked gains)", err=True)
+                     f"{loop_words(loop, short=True)}: no gains tuned for it, and at their "
+                     "hand-picked gains they limit-cycle there (name them in --controllers "
+                     "to run them anyway)", err=True)
         jobs = plan(controllers, roads, seeds, budgets, vehicle=vehicle, gains=gains,
                     hardware=loop)
         check_reachable(scheduler)  # before anything is written

@@ -91,6 +91,11 @@ def controller_substep(controller, design: Params) -> float:
         The registered controller (:class:`suspensionlab.controllers.Controller`).
     design : Params
         The parameters its design is made for.
+
+    Returns
+    -------
+    float
+        The sub-step, s, at most :data:`H_CTRL`.
     """
     own = controller.substep(design) if controller.substep is not None else H_CTRL
     h = float(own)
@@ -349,7 +354,7 @@ def _bindings(law) -> dict:
 
 
 def controller_stepper(law):
-    """``step(t, y, xc, p, ts, dxc, wk, k2, k3, k4, xt) -> u``: one sample of a controller
+    """``step(t, y, xc, p, ts, h_max, dxc, wk, k2, k3, k4, xt) -> u``: one sample of a controller
     law (:func:`_ctrl_step_template`), compiled and cached per law (a law registered again
     under the same name gets its own).
 

@@ -75,9 +75,12 @@ class Road4:
             object.__setattr__(self, "speed_mps",
                                _iso.speed_value("speed_mps (m/s)", self.speed_mps))
         if self.rear_delay_s is not None:
+            if self.speed_mps is None:
+                raise ValueError(f"road4 {self.name!r}: rear_delay_s needs speed_mps (the "
+                                 "speed the rear wheels follow the front ones at)")
             object.__setattr__(self, "rear_delay_s",
                                check_range("rear_delay_s (s)", self.rear_delay_s, gt=0.0,
-                                           le=1e3))
+                                           le=1e6))
 
     def __getitem__(self, wheel: str) -> Road:
         """The road under ``wheel`` ("fl", "fr", "rl" or "rr")."""
