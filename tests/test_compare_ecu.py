@@ -4,6 +4,7 @@ specs map theirs, and a preset run outside its loop named, in the Gains table an
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import warnings
 from pathlib import Path
@@ -183,9 +184,12 @@ def test_the_pythons_defaults_stay_hand_gains_in_the_continuous_loop():
 def test_every_system_runs_in_the_ecu_loop_or_says_why():
     """No silent NaN: a row is ok with finite comfort scores, or diverged / refused with a
     reason."""
-    df = compare(sorted(SYSTEMS), ["case1"], budgets="rated", t_end=0.2, workers=1,
+    # hinf needs slycot (GPL, optional): without it, compare refuses it up front
+    # (tests/test_integrity.py); .ci/run runs this test again with the extra installed
+    systems = sorted(s for s in SYSTEMS if s != "hinf" or importlib.util.find_spec("slycot"))
+    df = compare(systems, ["case1"], budgets="rated", t_end=0.2, workers=1,
                  hardware="ecu-1kHz")
-    assert len(df) == len(SYSTEMS) and set(df.loop) == {"ecu-1kHz"}
+    assert len(df) == len(systems) and set(df.loop) == {"ecu-1kHz"}
     for _, r in df.iterrows():
         if r.status == "ok":
             assert np.isfinite(r.aw_rms) and np.isfinite(r.tire_load_rms), r.controller

@@ -61,6 +61,8 @@ def test_the_default_leagues_baselines_have_tuned_presets():
 
 @pytest.mark.parametrize("name", [n for n in TUNED if n != "hardware-1kHz"])
 def test_each_tuned_preset_is_a_trial_of_its_study_with_provenance(name):
+    if name.startswith("hinf"):  # its spec needs slycot to load (.ci/run's hinf pass runs it)
+        pytest.importorskip("slycot")
     doc = presets.provenance(name)
     for key in ("spec", "spec_text", "seed", "study", "trial", "objectives", "constraints",
                 "trials_complete", "sessions", "commit", "date"):
