@@ -75,7 +75,7 @@ def test_warm_up_refuses_an_unknown_group_first(monkeypatch):
     assert ran == []
     warm_up(("closed_loop",))
     assert ran  # the patch sees a group that runs
-    assert {g for w in DEFAULT_WARM for g in w} <= set(WARM_GROUPS)
+    assert set(DEFAULT_WARM) <= set(WARM_GROUPS)
 
 
 def _families(cache: Path) -> list[str]:
@@ -102,3 +102,29 @@ def test_run_passive_compiles_only_the_passive_kernels(tmp_path):
         "plant.contact_force", "plant.suspension_force", "plant.tire_force",
         "plant.tire_outputs", "profile.road_eval"]
     assert len(list((tmp_path / "cache").rglob("*.nbc"))) == 9  # one signature each
+
+
+_HW_COMPARE = """
+from suspensionlab.model.params import Params
+from suspensionlab.studies import onhardware as H
+entries = [H.Entry("passive", "passive", Params()), H.Entry("lqr", "lqr", Params()),
+           H.Entry("lq preview", "lqr_preview", Params(), hardware=H.PREVIEW)]
+df = H.compare(entries, roads=("case1",), workers=2)
+assert (df.status == "ok").all(), df
+"""
+
+
+def test_a_cold_hardware_comparison_compiles_the_ecu_loop_once(tmp_path):
+    """Two workers, two ECU controllers, an empty cache: the ECU loop and its plant
+    integrator are compiled by one worker only (the other waits for the compile and loads
+    it), where both used to compile them at the same time (issue 20, item 13). Numba says
+    so: it logs every save to its on-disk cache with NUMBA_DEBUG_CACHE."""
+    env = dict(os.environ, SUSPENSIONLAB_CACHE_DIR=str(tmp_path / "cache"),
+               NUMBA_DEBUG_CACHE="1")
+    out = subprocess.run([sys.executable, "-c", _HW_COMPARE], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    saved = [ln for ln in out.stdout.splitlines() if "data saved to" in ln]
+    for kernel in ("sampled.hw_loop", "engine.dopri5_open_loop", "lqr.law"):
+        n = sum(kernel in ln for ln in saved)
+        assert n == 1, (kernel, n, saved)

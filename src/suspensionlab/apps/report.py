@@ -23,6 +23,7 @@ import numpy as np
 from ..figures import run as F
 from ..infra import outdir as _outdir
 from ..infra.outdir import atomic_write_text
+from ..infra.parallel import Task, pool_size, process_pool, run_tasks
 from ..infra.version import __version__, provenance, provenance_line
 from ..model.params import Params
 from ..studies import onhardware as H
@@ -39,8 +40,12 @@ from ..studies.paper.experiments import (
     SWEEP_AMPLITUDE,
     SYSTEMS,
     Plan,
-    run_all,
-    run_cases,
+    case_tasks,
+    collect,
+    progress_message,
+    reporter,
+    sweep_tasks,
+    with_warm_up,
 )
 
 SCHEMA_PATH = Path(__file__).with_name("metrics.schema.json")
@@ -443,37 +448,38 @@ def _write_report(out: Path, quick: bool, params: Params | None,
     prm = params or Params()
     plan = Plan.quick() if quick else Plan.full()
     docs = {name: packaged_doc(name) for name, _, _ in EMBEDDED_DOCS}  # before the work
-    if total:
-        total(2 * len(SYSTEMS) * len(CASES) + len(SYSTEMS) * len(plan.omegas) + 19)
+    # the cases once more under the other reading of eq. 2 (errata E4); the sweep and the
+    # figures stay under the reading in force
+    other = next(r for r in TIRE_READINGS if r != prm.tire_contact)
+    other_label = f"{other} tire: "
+    entries, hw_runs = _hardware_jobs(quick)
     t0 = time.perf_counter()
     tmp = _outdir.make_temp_dir(out)  # out: claimed, locked and replaceable (write_report)
     try:
-        runs, sweep = run_all(plan, prm, progress)
-        # the cases once more under the other reading of eq. 2 (errata E4); the sweep and the
-        # figures stay under the reading in force
-        other = next(r for r in TIRE_READINGS if r != prm.tire_contact)
-        readings = compare_readings({prm.tire_contact: runs, other: run_cases(
-            plan, prm.replace(tire_contact=other), progress, f"{other} tire: ")})
-        claims = evaluate_claims(runs)
-        claim_by_id = {c["id"]: c for c in claims}
-        hw = _hardware_runs(quick, progress, plan.workers)
         (tmp / "figures").mkdir()
         (tmp / "runs").mkdir()
+        # one task graph on one pool (docs/numerics.md "Cold start"): each kernel group is
+        # compiled once, the longest first, and each run and figure starts as soon as what
+        # it needs is there; the workers keep what they loaded from one stage to the next
+        hw_tasks = H.tasks(hw_runs)
+        tasks = with_warm_up([*case_tasks(plan, prm), *sweep_tasks(plan, prm),
+                              *case_tasks(plan, prm.replace(tire_contact=other), other_label),
+                              *hw_tasks, *_figure_tasks(plan, tmp / "figures")])
+        if total:
+            total(sum(progress_message(t.key) is not None for t in tasks) + 2
+                  + len(FIGURES))
+        done = _progress(tasks, {t.key for t in hw_tasks}, progress)
+        with process_pool(pool_size(plan.workers, len(tasks))) as ex:
+            got = run_tasks(tasks, ex, plan.workers, done)
+        runs, sweep = collect(got)
+        readings = compare_readings({prm.tire_contact: runs,
+                                     other: collect(got, other_label)[0]})
+        claims = evaluate_claims(runs)
+        claim_by_id = {c["id"]: c for c in claims}
+        hw = _hardware_result(entries, [got[t.key] for t in hw_tasks])
         for (s, c), r in sorted(runs.items()):
             r.to_parquet(tmp / "runs" / f"{s}_case{c}.parquet")
-        figs = {5: F.fig_tracking(runs["nac", 1], "position"),
-                6: F.fig_tracking(runs["nac", 1], "velocity"),
-                7: F.fig_tire_force(runs, 1), 10: F.fig_tire_force(runs, 2),
-                12: F.fig_frequency(sweep, HUMAN_BAND)}
-        for num, c in ((8, 1), (11, 2), (14, 3), (16, 4)):
-            figs[num] = F.fig_position(runs, c)
-        for num, c in ((9, 1), (13, 2), (15, 3), (17, 4)):
-            figs[num] = F.fig_travel(runs, c)
-        paths = {}
-        for num in sorted(figs):
-            paths[num] = F.save_both(figs[num], tmp / "figures" / f"figure{num:02d}")
-            if progress:
-                progress(f"figure {num}")
+        paths = {num: got["figure", num] for num in FIGURES}
         prov = provenance()
         doc = _document(runs, sweep, claims, claim_by_id, prm, paths, tmp, quick, docs,
                         readings, hw, prov)
@@ -557,26 +563,97 @@ def _param_value(r: dict[str, Any]) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
-def _hardware_runs(quick: bool, progress: Callable[[str], None] | None,
-                   workers: int = 2) -> dict[str, Any]:
+def _hardware_jobs(quick: bool) -> tuple[list, list]:
     """The section "NAC on hardware": the shipped presets, the paper-gain NAC and the LQR in
-    the 1 kHz ECU loop on the Cases and ISO C at 20 m/s (the preset also at 500 Hz and 2 kHz
-    unless quick), and the preset's targets (:mod:`suspensionlab.studies.onhardware`); run
-    by ``workers`` processes (the table does not depend on how many)."""
-    import pandas as pd
-
-
+    the 1 kHz ECU loop on the Cases and ISO C at 20 m/s (the preset and passive also at 500 Hz
+    and 2 kHz unless quick; :mod:`suspensionlab.studies.onhardware`). Returns (the entries,
+    the runs of :func:`~suspensionlab.studies.onhardware.jobs`)."""
     entries = H.default_entries()
-    df = H.compare(entries, rates_hz=(1000.0,), workers=workers)
-    label = next((e.label for e in entries if "hardware-1kHz" in e.label), None)
+    runs = H.jobs(entries, rates_hz=(1000.0,))
+    label = _preset_label(entries)
     if label is not None and not quick:
         pre = [e for e in entries if e.label in (label, "passive")]
-        df = pd.concat([df, H.compare(pre, rates_hz=(500.0, 2000.0), workers=workers)],
-                       ignore_index=True)
-    if progress:
-        progress("NAC on hardware")
+        runs += H.jobs(pre, rates_hz=(500.0, 2000.0))
+    return entries, runs
+
+
+def _preset_label(entries: list) -> str | None:
+    return next((e.label for e in entries if "hardware-1kHz" in e.label), None)
+
+
+def _hardware_result(entries: list, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The section's table (the rows of :func:`_hardware_jobs`' runs, in their order), the
+    preset's label and its targets (:func:`suspensionlab.studies.onhardware.targets`)."""
+    df = H.table(rows)
+    label = _preset_label(entries)
     return {"table": df, "label": label,
             "targets": H.targets(df, label) if label is not None else []}
+
+
+#: The paper's figures the report draws: number -> (kind, case) (:func:`_figure`).
+FIGURES = {5: ("tracking", 1), 6: ("tracking", 1), 7: ("tire_force", 1),
+           10: ("tire_force", 2), 12: ("frequency", 0),
+           8: ("position", 1), 11: ("position", 2), 14: ("position", 3), 16: ("position", 4),
+           9: ("travel", 1), 13: ("travel", 2), 15: ("travel", 3), 17: ("travel", 4)}
+
+
+def _figure(num: int, stem: Path, keys: tuple, *results: Any) -> tuple[Path, Path]:
+    """Draw the paper's Figure ``num`` from the results of the tasks ``keys`` and save it
+    as ``stem``.png and .svg (a task: it runs in a worker)."""
+    kind, case = FIGURES[num]
+    if kind == "frequency":
+        sweep = sorted(results, key=lambda r: (SYSTEMS.index(r["system"]), r["omega"]))
+        fig = F.fig_frequency(sweep, HUMAN_BAND)
+    else:
+        runs = {(k[2], k[3]): r for k, r in zip(keys, results)}
+        if kind == "tracking":
+            fig = F.fig_tracking(runs["nac", case], "position" if num == 5 else "velocity")
+        elif kind == "tire_force":
+            fig = F.fig_tire_force(runs, case)
+        elif kind == "position":
+            fig = F.fig_position(runs, case)
+        else:
+            fig = F.fig_travel(runs, case)
+    return F.save_both(fig, stem)
+
+
+def _figure_tasks(plan: Plan, folder: Path) -> list[Task]:
+    """A task per figure of :data:`FIGURES` (key ``("figure", num)``), after the runs it draws
+    (the Case runs' and sweep's keys of :func:`case_tasks` and :func:`sweep_tasks`)."""
+    out = []
+    for num, (kind, case) in sorted(FIGURES.items()):
+        if kind == "frequency":
+            keys = tuple(("sweep", s, w) for s in SYSTEMS for w in plan.omegas)
+        elif kind == "tracking":
+            keys = (("case", "", "nac", case),)
+        else:
+            keys = tuple(("case", "", s, case) for s in SYSTEMS)
+        out.append(Task(("figure", num), _figure, (num, folder / f"figure{num:02d}", keys),
+                        inputs=keys, cost=0.4))
+    return out
+
+
+def _progress(tasks: list[Task], hardware: set, progress: Callable[[str], None] | None
+              ) -> Callable[[Any, Any], None] | None:
+    """The progress lines of the report's tasks: the runs' and the compile's
+    (:func:`~suspensionlab.studies.paper.experiments.reporter`), "NAC on hardware" once its
+    last run is in, and each figure."""
+    if progress is None:
+        return None
+    runs = reporter(tasks, progress)
+    left = set(hardware)
+
+    def done(key: Any, value: Any) -> None:
+        if key in left:
+            left.discard(key)
+            if not left:
+                progress("NAC on hardware")
+        elif isinstance(key, tuple) and key[0] == "figure":
+            progress(f"figure {key[1]}")
+        else:
+            runs(key, value)
+
+    return done
 
 
 def _hardware_section(d: Doc, hw: dict[str, Any]) -> None:

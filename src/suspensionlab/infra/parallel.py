@@ -16,7 +16,10 @@ import signal
 import sys
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Hashable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
 
 from .checks import SpecError, one_line
 from .interrupt import ignore_here
@@ -152,6 +155,139 @@ def pool_size(workers: int, tasks: int) -> int:
         The pieces of work.
     """
     return max(1, min(check_workers(workers), int(tasks)))
+
+
+@dataclass(frozen=True)
+class Task:
+    """One piece of work for :func:`run_tasks`.
+
+    Parameters
+    ----------
+    key : hashable
+        Its name: unique among the tasks; its result is returned under it.
+    fn : callable
+        What runs, as ``fn(*args, *results of inputs)`` (picklable for a process pool: a
+        module-level function or a partial of one).
+    args : tuple
+        Its own arguments.
+    after : tuple of hashable
+        The keys of tasks that must have finished before it starts (their results are not
+        passed), e.g. the compile whose kernels it loads from the on-disk cache.
+    inputs : tuple of hashable
+        The keys of tasks whose results are passed to ``fn`` after ``args``, in this order;
+        each must finish first, as in ``after``.
+    cost : float
+        Its estimated CPU time, s: of the tasks ready to start, the costliest starts first.
+    """
+
+    key: Hashable
+    fn: Callable[..., Any]
+    args: tuple = ()
+    after: tuple = ()
+    inputs: tuple = ()
+    cost: float = 0.0
+
+
+def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: int = 1,
+              done: Callable[[Hashable, Any], None] | None = None) -> dict[Hashable, Any]:
+    """Run tasks with prerequisites: each starts once those it comes after have finished, at
+    most ``slots`` at a time, the costliest ready task first (ties in the given order).
+
+    Only ``slots`` tasks are ever handed to the executor at once, so the order is decided here
+    and not by the pool's queue: a long compile starts first, and a task that loads what
+    another compiles waits for it instead of compiling it again at the same time (the point
+    of the cold start's schedule, docs/numerics.md "Cold start"). The longest-first rule is
+    Graham's list scheduling (R. L. Graham, SIAM J. Appl. Math. 17:416-429, 1969).
+
+    Dask's local schedulers order a graph by its shape (``dask.order``, for memory) and take
+    no cost or priority per task, which is the one thing this schedule needs; so the few
+    lines here instead.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The work; keys unique, every ``after`` and ``inputs`` key among them, no cycle.
+    executor : concurrent.futures.Executor, optional
+        Where the tasks run (a :func:`process_pool`); None: in this process, one at a time.
+    slots : int
+        Tasks in the executor at once (its workers).
+    done : callable(key, result), optional
+        Called in this process as each task finishes, in the order they finish.
+
+    Returns
+    -------
+    dict
+        Every task's result, by key.
+
+    Raises
+    ------
+    ValueError
+        A repeated key, a prerequisite that is not a task, or a cycle (before anything runs).
+    """
+    by_key: dict[Hashable, Task] = {}
+    for t in tasks:
+        if t.key in by_key:
+            raise ValueError(f"run_tasks: the key {t.key!r} is given twice")
+        by_key[t.key] = t
+    needs = {t.key: set(t.after) | set(t.inputs) for t in tasks}
+    for k, deps in needs.items():
+        missing = [d for d in deps if d not in by_key]
+        if missing:
+            raise ValueError(f"run_tasks: task {k!r} waits for {missing[0]!r}, which is not "
+                             "a task")
+    order = {t.key: i for i, t in enumerate(tasks)}
+    _check_acyclic(needs, order)
+    results: dict[Hashable, Any] = {}
+    pending = needs  # not started: key -> the prerequisites not finished yet
+    running: dict[Future, Hashable] = {}
+
+    def start() -> Task:
+        k = min((k for k, d in pending.items() if not d),
+                key=lambda k: (-by_key[k].cost, order[k]))
+        del pending[k]
+        return by_key[k]
+
+    def finish(key: Hashable, value: Any) -> None:
+        results[key] = value
+        for d in pending.values():
+            d.discard(key)
+        if done:
+            done(key, value)
+
+    def arguments(t: Task) -> tuple:
+        return (*t.args, *(results[i] for i in t.inputs))
+
+    while pending or running:
+        if executor is None:  # acyclic: a task is always ready
+            t = start()
+            finish(t.key, t.fn(*arguments(t)))
+            continue
+        while len(running) < max(1, slots) and any(not d for d in pending.values()):
+            t = start()
+            running[executor.submit(t.fn, *arguments(t))] = t.key
+        finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+        for fut in sorted(finished, key=lambda f: order[running[f]]):
+            finish(running.pop(fut), fut.result())
+    return results
+
+
+def _check_acyclic(needs: dict[Hashable, set], order: dict[Hashable, int]) -> None:
+    """ValueError naming a task on a cycle of ``needs`` (Kahn's algorithm)."""
+    left = {k: set(d) for k, d in needs.items()}
+    free = [k for k, d in left.items() if not d]
+    seen = set()
+    while free:
+        k = free.pop()
+        seen.add(k)
+        for j, d in left.items():
+            if k in d:
+                d.discard(k)
+                if not d:
+                    free.append(j)
+    stuck = sorted((k for k in left if k not in seen), key=order.__getitem__)
+    if stuck:
+        raise ValueError(f"run_tasks: the tasks wait for each other in a cycle (task "
+                         f"{stuck[0]!r})")
 
 
 CONNECT_TIMEOUT = 5.0

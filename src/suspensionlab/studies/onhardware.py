@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
-from functools import partial
 from typing import Any
 
 import pandas as pd
@@ -31,12 +31,13 @@ import pandas as pd
 from .. import presets
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
-from ..infra.parallel import pool_size, process_pool
+from ..infra.parallel import Task, pool_size, process_pool, run_tasks
 from ..model.params import Params
 from ..road.events import parse_road_spec
 from ..scoring.scores import SCORE_KEYS, empty_scores, scores
 from ..sim.results import SimulationError
 from ..sim.sampled import design_at_rate, simulate_sampled
+from .paper.experiments import warm_group, warm_key, with_warm_up
 
 #: The roads of the comparison: the paper's Cases and one ISO road (seed 0).
 ROADS = ("case1", "case2", "case3", "case4", "iso:C@20:len=100")
@@ -174,8 +175,69 @@ def _job(args):
     return run_one(*args)
 
 
+def jobs(entries: Sequence[Entry], roads: Sequence[str] = ROADS,
+         rates_hz: Sequence[float] = (1000.0,)) -> list[tuple[Entry, str, Hardware, int]]:
+    """The runs of :func:`compare`, in the order of its rows: (entry at the rate, road, its
+    loop, seed) for every rate, entry and road.
+
+    Parameters
+    ----------
+    entries : sequence of Entry
+        The controllers.
+    roads : sequence of str
+        Road specs.
+    rates_hz : sequence of float
+        ECU sample rates, Hz.
+    """
+    return [(replace(e, params=at_rate(e, rate)),
+             r, Hardware.ecu(rate, params=e.params, predictor=e.predictor, **e.hardware), 0)
+            for rate in rates_hz for e in entries for r in roads]
+
+
+def tasks(runs: Sequence[tuple[Entry, str, Hardware, int]], prefix: Hashable = "hardware"
+          ) -> list[Task]:
+    """One task per run of :func:`jobs` (key ``(prefix, i)``), each after the compile of its
+    controller's ECU group (:func:`suspensionlab.studies.paper.experiments.warm_group`), for
+    :func:`~suspensionlab.infra.parallel.run_tasks`; :func:`table` of their results in key
+    order is :func:`compare`'s table.
+
+    Parameters
+    ----------
+    runs : sequence of tuple
+        What :func:`jobs` returned.
+    prefix : hashable
+        The first part of the keys.
+    """
+    blob = snapshot()  # the controllers registered here travel with the work (spawn)
+    out = []
+    for i, job in enumerate(runs):
+        group = warm_group(job[0].system, ecu=True)
+        out.append(Task((prefix, i), run_registered, (blob, _job, job),
+                        after=() if group is None else (warm_key(group),), cost=0.1))
+    return out
+
+
+def table(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """The rows of :func:`run_one` as :func:`compare`'s table: with each score's ratio to the
+    passive run on the same road and rate.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The rows, in the order of :func:`jobs`.
+    """
+    df = pd.DataFrame(list(rows))
+    pas = df[df.system == "passive"].set_index(["road", "rate_hz"])
+    for key in ("aw_rms", "tire_load_rms"):
+        ref = [pas.loc[(r, f), key] if (r, f) in pas.index else math.nan
+               for r, f in zip(df.road, df.rate_hz)]
+        df[f"{key}_vs_passive"] = df[key].to_numpy() / pd.Series(ref).to_numpy()
+    return df
+
+
 def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS,
-            rates_hz: Sequence[float] = (1000.0,), workers: int = 2) -> pd.DataFrame:
+            rates_hz: Sequence[float] = (1000.0,), workers: int = 2,
+            executor: Executor | None = None) -> pd.DataFrame:
     """Every entry on every road at every rate, each in :meth:`Hardware.ecu` at that rate.
 
     Parameters
@@ -188,24 +250,22 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
         ECU sample rates, Hz.
     workers : int
         Worker processes (<= 1: in this process).
+    executor : concurrent.futures.Executor, optional
+        A pool of ``workers`` processes to run in (default: one started here).
     """
 
-    entries = list(entries or default_entries())
-    jobs = [(replace(e, params=at_rate(e, rate)),
-             r, Hardware.ecu(rate, params=e.params, predictor=e.predictor, **e.hardware), 0)
-            for rate in rates_hz for e in entries for r in roads]
-    if workers <= 1:
-        rows = [_job(j) for j in jobs]
+    runs = jobs(list(entries or default_entries()), roads, rates_hz)
+    if executor is None and workers <= 1:
+        rows = [_job(j) for j in runs]
     else:
-        with process_pool(pool_size(workers, len(jobs))) as ex:
-            rows = list(ex.map(partial(run_registered, snapshot(), _job), jobs))
-    df = pd.DataFrame(rows)
-    pas = df[df.system == "passive"].set_index(["road", "rate_hz"])
-    for key in ("aw_rms", "tire_load_rms"):
-        ref = [pas.loc[(r, f), key] if (r, f) in pas.index else math.nan
-               for r, f in zip(df.road, df.rate_hz)]
-        df[f"{key}_vs_passive"] = df[key].to_numpy() / pd.Series(ref).to_numpy()
-    return df
+        work = tasks(runs)  # each controller's kernels compiled once, first (a cold start)
+        if executor is not None:
+            got = run_tasks(with_warm_up(work), executor, workers)
+        else:
+            with process_pool(pool_size(workers, len(work))) as ex:
+                got = run_tasks(with_warm_up(work), ex, workers)
+        rows = [got[t.key] for t in work]
+    return table(rows)
 
 
 def targets(df: pd.DataFrame, label: str = "NAC hardware-1kHz",

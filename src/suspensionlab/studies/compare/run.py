@@ -37,7 +37,7 @@ from ...api import simulate
 from ...controllers.registry import require_available, run_registered, snapshot
 from ...hardware import PROFILES, Hardware
 from ...infra.checks import check_work_size
-from ...infra.parallel import check_workers, connect, pool_size, process_pool
+from ...infra.parallel import Task, check_workers, connect, pool_size, process_pool, run_tasks
 from ...model.params import Params, read_toml
 from ...model.valve import rated_current_mA
 from ...presets import PresetError, resolve_params
@@ -52,6 +52,7 @@ from ...sim.systems import SYSTEMS
 from ...vehicle.params import resolve_fullcar_params
 from ...vehicle.road4 import parse_full_spec
 from ...vehicle.simulate import SYSTEM_NAMES
+from ..paper.experiments import warm_group, warm_key, with_warm_up
 from ..tune.spec import hardware_from_table
 from .full import run_full_job
 
@@ -442,6 +443,13 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
     return jobs
 
 
+def _warm_after(job: Job) -> tuple:
+    """The warm-up group a run loads its kernels from (none for the full car)."""
+    group = None if job.vehicle == "full" else warm_group(job.controller,
+                                                           ecu=job.hardware is not None)
+    return () if group is None else (warm_key(group),)
+
+
 def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:
     """One arena run: a row with the job, its status and its scores.
 
@@ -605,15 +613,14 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         for i, j in enumerate(jobs):
             finished(i, run_job(j, prm))
     else:
-        from concurrent.futures import as_completed as completed
-
-
+        snap = snapshot({j.controller for j in jobs})
+        # each kernel group compiled once, first, where every worker would compile the same
+        # loop at the same time on a cold start (studies.paper.experiments.with_warm_up)
+        tasks = with_warm_up([Task(i, run_registered, (snap, run_job, j, prm),
+                                   after=_warm_after(j)) for i, j in enumerate(jobs)])
         with process_pool(pool_size(workers, len(jobs))) as ex:
-            snap = snapshot({j.controller for j in jobs})
-            futs = {ex.submit(run_registered, snap, run_job, j, prm): i
-                    for i, j in enumerate(jobs)}
-            for fut in completed(futs):
-                finished(futs[fut], fut.result())
+            run_tasks(tasks, ex, pool_size(workers, len(jobs)),
+                      lambda k, v: None if isinstance(k, tuple) else finished(k, v))
     df = pd.DataFrame(rows)
     for k in SCORE_KEYS:
         if k not in df:

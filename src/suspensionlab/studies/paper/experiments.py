@@ -3,14 +3,15 @@ the sinusoidal sweep behind Figure 12."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from concurrent.futures import as_completed
-from dataclasses import dataclass
+from collections.abc import Callable, Hashable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from ...api import simulate
-from ...infra.parallel import process_pool
+from ...infra.parallel import Task, pool_size, process_pool, run_tasks
 from ...model.params import Params
 from ...road.profile import case as road_case
 from ...road.profile import sinusoid
@@ -106,22 +107,201 @@ loop of one controller each (``ecu_<system>``: the loop itself, compiled once fo
 controller, and that controller's callbacks,
 :func:`suspensionlab.sim.sampled.controller_callbacks`)."""
 
-#: What each of two workers compiles first, about half of the compile each (measured, CPU s,
-#: docs/numerics.md "Cold start": closed loop 13, passive 4.5, the ECU loop with its plant
-#: integrator and the LQR 11, each other controller 1.5-2.5). The first ECU group of the
-#: second worker compiles the loop the others reuse from the on-disk cache; the first worker
-#: reaches its ECU groups after the closed loop, by when that loop and the NAC law are there.
-DEFAULT_WARM = (("closed_loop", "ecu_nac", "ecu_mpc_preview"),
-                ("passive", "ecu_lqr", "ecu_lqr_preview", "ecu_mpc"))
+#: Estimated CPU time, s, of each group's compile from an empty cache (measured one after
+#: another in one process, in the order of :data:`WARM_AFTER`; docs/numerics.md "Cold start").
+#: ``ecu_lqr`` includes the ECU loop itself, which every ECU group needs.
+WARM_COST = {"closed_loop": 11.2, "passive": 6.0, "hardware": 15.2, "ecu_lqr": 14.3,
+             "ecu_nac": 0.9, "ecu_lqr_preview": 1.8, "ecu_mpc": 3.9, "ecu_mpc_preview": 1.2}
+
+#: The groups each group waits for when both are compiled: those whose kernels it reuses
+#: from the on-disk cache instead of compiling them a second time at the same time (the ECU
+#: loop, with ``ecu_lqr``; the NAC's law, with ``closed_loop``; the QP and preview pieces).
+WARM_AFTER = {"ecu_nac": ("closed_loop", "ecu_lqr"), "hardware": ("closed_loop",),
+              "ecu_lqr_preview": ("ecu_lqr",), "ecu_mpc": ("ecu_lqr",),
+              "ecu_mpc_preview": ("ecu_lqr", "ecu_mpc", "ecu_lqr_preview")}
+
+#: The groups :func:`run_all` compiles before its runs by default: the continuous loops of its
+#: systems (the report adds the ECU groups its section "NAC on hardware" needs).
+DEFAULT_WARM = ("closed_loop", "passive")
+
+
+def warm_group(system: str, ecu: bool = False) -> str | None:
+    """The group of :data:`WARM_GROUPS` whose compile a run of ``system`` loads from the
+    on-disk cache (None: none covers it; the run compiles what it needs).
+
+    Parameters
+    ----------
+    system : str
+        The system run.
+    ecu : bool
+        Run in the ECU loop (:func:`~suspensionlab.sim.sampled.simulate_sampled`), not in the
+        continuous-time integrator.
+    """
+    if system == "passive":
+        return "passive"  # no controller: the ECU loop runs the continuous system
+    if ecu:
+        # another controller still reuses the loop, and compiles only its own callbacks
+        return f"ecu_{system}" if system in ECU_SYSTEMS else "ecu_lqr"
+    return "closed_loop" if system in ("nac", "annc") else None
+
+
+def warm_key(group: str) -> tuple[str, str]:
+    """The key of a group's compile among the tasks of :func:`with_warm_up`.
+
+    Parameters
+    ----------
+    group : str
+        A name of :data:`WARM_GROUPS`.
+    """
+    return ("warm", group)
+
+
+def with_warm_up(tasks: Sequence[Task], extra: Sequence[str] = ()) -> list[Task]:
+    """``tasks`` with, first, a compile task (:func:`warm_up`) for every group they come
+    after (``warm_key``) and every group of ``extra``: each group compiled once, the costliest
+    first, each after the groups of :data:`WARM_AFTER` it reuses, and every task after the
+    group it loads.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The runs; a run that reuses a group has ``warm_key(group)`` in its ``after``.
+    extra : sequence of str
+        Groups to compile even if no task names them.
+    """
+    wanted = list(dict.fromkeys([*extra, *(k[1] for t in tasks for k in t.after
+                                           if isinstance(k, tuple) and k[:1] == ("warm",))]))
+    for g in wanted:
+        if g not in WARM_GROUPS:
+            raise ValueError(f"warm_up: unknown group {g!r}; choose from "
+                             f"{', '.join(WARM_GROUPS)}")
+    warm = [Task(warm_key(g), warm_up, ((g,),),
+                 after=tuple(warm_key(d) for d in WARM_AFTER.get(g, ()) if d in wanted),
+                 cost=WARM_COST[g]) for g in wanted]
+    return [*warm, *tasks]
+
+
+def _after(group: str | None) -> tuple:
+    return () if group is None else (warm_key(group),)
+
+
+def case_tasks(plan: Plan, params: Params, label: str = "") -> list[Task]:
+    """A task per system and Case (key ``("case", label, system, case)``), each after the
+    compile of its group.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run.
+    params : Params
+        The parameters.
+    label : str
+        Part of the keys: tells one set of Case runs from another (another tire reading).
+    """
+    return [Task(("case", label, s, c), _case_run, ((s, c, plan.dt_out, params),),
+                 after=_after(warm_group(s)), cost=0.3)
+            for c in CASES for s in SYSTEMS]
+
+
+def sweep_tasks(plan: Plan, params: Params) -> list[Task]:
+    """A task per system and sweep frequency (key ``("sweep", system, omega)``), each after the
+    compile of its group.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run.
+    params : Params
+        The parameters.
+    """
+    return [Task(("sweep", s, w), _sweep_point, ((s, w, plan.sweep_settle, params),),
+                 after=_after(warm_group(s)), cost=0.1)
+            for s in SYSTEMS for w in plan.omegas]
+
+
+def progress_message(key: Hashable) -> str | None:
+    """What the progress line says when the task ``key`` of :func:`case_tasks`,
+    :func:`sweep_tasks` or :func:`with_warm_up` finishes (None: nothing; a compile is
+    reported once they all have).
+
+    Parameters
+    ----------
+    key : hashable
+        The task's key.
+    """
+    if not isinstance(key, tuple) or not key:
+        return None
+    if key[0] == "case":
+        return f"{key[1]}{key[2]} case {key[3]}"
+    if key[0] == "sweep":
+        return f"{key[1]} sweep {key[2]:g} rad/s"
+    return None
+
+
+def reporter(tasks: Sequence[Task], progress: Callable[[str], None] | None
+             ) -> Callable[[Hashable, Any], None] | None:
+    """The ``done`` callback of :func:`~suspensionlab.infra.parallel.run_tasks` that turns
+    finished tasks into progress lines: :func:`progress_message` per run, and "kernels
+    compiled (or loaded from the cache)" once the last compile has finished.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The tasks run.
+    progress : callable(str), optional
+        Called with each line (None: no callback).
+    """
+    if progress is None:
+        return None
+    warm = {t.key for t in tasks if isinstance(t.key, tuple) and t.key[:1] == ("warm",)}
+
+    def done(key: Hashable, _result: Any) -> None:
+        if key in warm:
+            warm.discard(key)
+            if not warm:
+                progress("kernels compiled (or loaded from the cache)")
+        elif (msg := progress_message(key)) is not None:
+            progress(msg)
+
+    return done
+
+
+def collect(results: dict[Hashable, Any], label: str = ""
+            ) -> tuple[dict[tuple[str, int], Result], list[dict]]:
+    """The Case runs (keyed (system, case)) and the sweep rows (in the order of
+    :data:`SYSTEMS` and frequency) among the results of :func:`case_tasks` and
+    :func:`sweep_tasks`.
+
+    Parameters
+    ----------
+    results : dict
+        What :func:`~suspensionlab.infra.parallel.run_tasks` returned.
+    label : str
+        The label of the Case runs taken.
+    """
+    runs = {(k[2], k[3]): v for k, v in results.items()
+            if isinstance(k, tuple) and k[0] == "case" and k[1] == label}
+    sweep = [v for k, v in results.items() if isinstance(k, tuple) and k[0] == "sweep"]
+    sweep.sort(key=lambda r: (SYSTEMS.index(r["system"]), r["omega"]))
+    return dict(sorted(runs.items())), sweep
+
+
+def _run(tasks: list[Task], workers: int, executor: Executor | None,
+         progress: Callable[[str], None] | None) -> dict[Hashable, Any]:
+    done = reporter(tasks, progress)
+    if executor is not None:
+        return run_tasks(tasks, executor, workers, done)
+    with process_pool(pool_size(workers, len(tasks))) as ex:
+        return run_tasks(tasks, ex, workers, done)
 
 
 def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
     """Compile (or load from the on-disk cache) the kernels of ``groups``, by one short run
     of each with the argument types of the real runs.
 
-    Run in the workers of a pool before the work, one group list each, a cold start compiles
-    every kernel once and in parallel, where otherwise each worker compiles the NAC loop
-    itself at the same time (the duplicated compile of a cold ``reproduce``).
+    Run as tasks of a pool before the runs that need them (:func:`with_warm_up`), a cold
+    start compiles every kernel once, in parallel, where otherwise each worker compiles the
+    NAC loop itself at the same time (the duplicated compile of a cold ``reproduce``).
 
     Parameters
     ----------
@@ -150,7 +330,8 @@ def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
 
 def run_all(plan: Plan, params: Params | None = None,
             progress: Callable[[str], None] | None = None,
-            warm: tuple[tuple[str, ...], ...] | None = DEFAULT_WARM):
+            warm: Sequence[str | tuple[str, ...]] | None = DEFAULT_WARM,
+            executor: Executor | None = None):
     """Run every case and sweep point; returns (runs, sweep rows). Deterministic: the
     results do not depend on the order in which the workers finish.
 
@@ -162,41 +343,27 @@ def run_all(plan: Plan, params: Params | None = None,
         The parameters (default: the calibrated defaults).
     progress : callable, optional
         Called with a short message as each run finishes.
-    warm : tuple of tuple of str, optional
-        What the workers compile before the runs (:func:`warm_up`), one group list per job;
+    warm : sequence of str, optional
+        The groups compiled first (:func:`with_warm_up`; a nested tuple of groups, the form
+        of earlier versions, is flattened), each run after the group it loads;
         None: nothing (each worker compiles what its runs need).
+    executor : concurrent.futures.Executor, optional
+        A pool of ``plan.workers`` processes to run in (default: one started here).
     """
     prm = params or Params()
-    case_jobs = [(s, c, plan.dt_out, prm) for c in CASES for s in SYSTEMS]
-    sweep_jobs = [(s, w, plan.sweep_settle, prm) for s in SYSTEMS for w in plan.omegas]
-    runs: dict[tuple[str, int], Result] = {}
-    sweep: list[dict] = []
-    with process_pool(plan.workers) as ex:
-        if warm:  # a barrier: no run starts before every kernel is in the cache
-            for fut in [ex.submit(warm_up, w) for w in warm]:
-                fut.result()
-            if progress:
-                progress("kernels compiled (or loaded from the cache)")
-        futs = {ex.submit(_case_run, j): ("case", j) for j in case_jobs}
-        futs.update({ex.submit(_sweep_point, j): ("sweep", j) for j in sweep_jobs})
-        for fut in as_completed(futs):
-            kind, job = futs[fut]
-            out = fut.result()
-            if kind == "case":
-                runs[job[0], job[1]] = out
-                if progress:
-                    progress(f"{job[0]} case {job[1]}")
-            else:
-                sweep.append(out)
-                if progress:
-                    progress(f"{job[0]} sweep {job[1]:g} rad/s")
-    sweep.sort(key=lambda r: (SYSTEMS.index(r["system"]), r["omega"]))
-    return runs, sweep
+    tasks = case_tasks(plan, prm) + sweep_tasks(plan, prm)
+    if warm is None:
+        tasks = [replace(t, after=()) for t in tasks]
+    else:
+        flat = [g for w in warm for g in ((w,) if isinstance(w, str) else w)]
+        tasks = with_warm_up(tasks, flat)
+    return collect(_run(tasks, plan.workers, executor, progress))
 
 
 def run_cases(plan: Plan, params: Params,
               progress: Callable[[str], None] | None = None,
-              label: str = "") -> dict[tuple[str, int], Result]:
+              label: str = "", executor: Executor | None = None
+              ) -> dict[tuple[str, int], Result]:
     """Run every system on Cases 1-4 only (no sweep), e.g. under another tire-contact reading;
     returns runs keyed (system, case), as :func:`run_all`. ``label`` prefixes the progress
     messages.
@@ -211,14 +378,8 @@ def run_cases(plan: Plan, params: Params,
         Called with a short message as each run finishes.
     label : str
         Prefix of the progress messages.
+    executor : concurrent.futures.Executor, optional
+        A pool of ``plan.workers`` processes to run in (default: one started here).
     """
-    jobs = [(s, c, plan.dt_out, params) for c in CASES for s in SYSTEMS]
-    runs: dict[tuple[str, int], Result] = {}
-    with process_pool(plan.workers) as ex:
-        futs = {ex.submit(_case_run, j): j for j in jobs}
-        for fut in as_completed(futs):
-            job = futs[fut]
-            runs[job[0], job[1]] = fut.result()
-            if progress:
-                progress(f"{label}{job[0]} case {job[1]}")
-    return runs
+    tasks = [replace(t, after=()) for t in case_tasks(plan, params, label)]
+    return collect(_run(tasks, plan.workers, executor, progress), label)[0]

@@ -1,0 +1,212 @@
+"""The task schedule behind a cold ``reproduce`` (issue 20, item 13; docs/numerics.md "Cold
+start"): :func:`suspensionlab.infra.parallel.run_tasks` runs each task after what it waits
+for, at most ``slots`` at a time, the costliest ready task first; the report's graph compiles
+each kernel group once, each after the groups whose kernels it reuses."""
+
+from __future__ import annotations
+
+import operator
+import os
+import time
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from suspensionlab.apps import report as R
+from suspensionlab.infra.parallel import Task, process_pool, run_tasks
+from suspensionlab.studies import onhardware as H
+from suspensionlab.studies.paper import experiments as E
+from suspensionlab.studies.paper.experiments import (
+    WARM_AFTER,
+    WARM_COST,
+    WARM_GROUPS,
+    Plan,
+    case_tasks,
+    sweep_tasks,
+    warm_group,
+    warm_key,
+    with_warm_up,
+)
+
+
+def _sum(*xs):
+    return sum(xs)
+
+
+@st.composite
+def graphs(draw):
+    """A random acyclic task graph: task i waits for some of 0..i-1 (as ``after`` or as
+    ``inputs``), with a random cost; listed in a shuffled order."""
+    n = draw(st.integers(1, 10))
+    tasks = []
+    for i in range(n):
+        deps = draw(st.lists(st.integers(0, max(0, i - 1)), unique=True, max_size=i)) if i else []
+        split = draw(st.integers(0, len(deps)))
+        tasks.append(Task(i, _sum, (i,), after=tuple(deps[:split]), inputs=tuple(deps[split:]),
+                          cost=draw(st.sampled_from([0.0, 1.0, 2.5, 7.0]))))
+    return draw(st.permutations(tasks))
+
+
+def _reference(tasks):
+    """The value of each task computed by recursion: its own argument plus its inputs'."""
+    by = {t.key: t for t in tasks}
+    memo = {}
+
+    def value(k):
+        if k not in memo:
+            t = by[k]
+            memo[k] = _sum(*t.args, *(value(i) for i in t.inputs))
+        return memo[k]
+
+    return {k: value(k) for k in by}
+
+
+@settings(max_examples=150, deadline=None)
+@given(graphs())
+def test_in_process_each_task_after_its_prerequisites_and_the_costliest_first(tasks):
+    """Serially: every result is the reference value, each task finishes after everything it
+    waits for, and at every step the task started is the costliest of those ready (ties in
+    the given order): Graham's list schedule, recomputed here independently."""
+    seen = []
+    got = run_tasks(tasks, done=lambda k, v: seen.append(k))
+    assert got == _reference(tasks)
+    pos = {k: i for i, k in enumerate(seen)}
+    for t in tasks:
+        assert all(pos[d] < pos[t.key] for d in (*t.after, *t.inputs))
+    order = {t.key: i for i, t in enumerate(tasks)}
+    finished: set = set()
+    for k in seen:
+        ready = [t for t in tasks if t.key not in finished
+                 and all(d in finished for d in (*t.after, *t.inputs))]
+        best = min(ready, key=lambda t: (-t.cost, order[t.key]))
+        assert k == best.key
+        finished.add(k)
+
+
+def _stamp(key, pause):
+    """A task that records when it ran, in which process."""
+    t0 = time.time()
+    time.sleep(pause)
+    return (key, os.getpid(), t0, time.time())
+
+
+def test_in_a_pool_no_task_starts_before_what_it_waits_for_and_slots_bound_the_work():
+    """Two processes, a diamond of tasks with one long branch: a task starts only after the
+    tasks it waits for have ended, never more than two run at once, and the long task (the
+    costliest ready) is handed out first."""
+    tasks = [Task("a", _stamp, ("a", 0.05), cost=1.0),
+             Task("long", _stamp, ("long", 0.6), after=("a",), cost=9.0),
+             *[Task(f"s{i}", _stamp, (f"s{i}", 0.05), after=("a",), cost=0.5) for i in range(6)],
+             Task("z", _stamp, ("z", 0.0), after=("long", "s0", "s5"), cost=0.0)]
+    with process_pool(2) as ex:
+        got = run_tasks(tasks, ex, 2)
+    span = {k: (v[2], v[3]) for k, v in got.items()}
+    for t in tasks:
+        for d in t.after:
+            assert span[d][1] <= span[t.key][0], (d, t.key)
+    events = sorted([(s, 1) for s, _ in span.values()] + [(e, -1) for _, e in span.values()],
+                    key=lambda x: (x[0], x[1]))
+    level = peak = 0
+    for _, d in events:
+        level += d
+        peak = max(peak, level)
+    assert peak <= 2
+    after_a = sorted((k for k in span if k != "a" and k != "z"), key=lambda k: span[k][0])
+    assert "long" in after_a[:2]  # in the first pair handed out, with s0 (same instant)
+    assert len({v[1] for v in got.values()}) == 2  # both processes worked
+
+
+def test_inputs_are_passed_in_order_after_the_own_arguments():
+    tasks = [Task("x", operator.add, (1, 2)), Task("y", operator.mul, (2, 5)),
+             Task("z", operator.sub, (), inputs=("y", "x"))]
+    with process_pool(2) as ex:
+        assert run_tasks(tasks, ex, 2)["z"] == 10 - 3
+    assert run_tasks(tasks)["z"] == 7
+
+
+@pytest.mark.parametrize("tasks, match", [
+    ([Task("a", abs, (1,)), Task("a", abs, (2,))], "key 'a' is given twice"),
+    ([Task("a", abs, (1,), after=("b",))], "waits for 'b', which is not a task"),
+    ([Task("a", abs, (1,), inputs=("b",)), Task("b", abs, (1,), after=("a",))], "cycle"),
+])
+def test_a_bad_graph_is_refused_before_anything_runs(tasks, match):
+    ran = []
+    tasks = [Task(t.key, lambda *a: ran.append(a), t.args, t.after, t.inputs) for t in tasks]
+    with pytest.raises(ValueError, match=match):
+        run_tasks(tasks)
+    assert ran == []
+
+
+def _boom():
+    raise ZeroDivisionError("in the worker")
+
+
+def test_a_failing_task_raises_its_error_and_nothing_after_it_runs():
+    tasks = [Task("bad", _boom, cost=5.0), Task("next", _stamp, ("next", 0.0), after=("bad",))]
+    with process_pool(2) as ex, pytest.raises(ZeroDivisionError, match="in the worker"):
+        run_tasks(tasks, ex, 2)
+
+
+# --- the report's graph -------------------------------------------------------------------
+
+def _report_tasks(tmp_path, quick=False):
+    plan = Plan.quick() if quick else Plan.full()
+    prm = E.Params()
+    _, runs = R._hardware_jobs(quick)
+    return with_warm_up([*case_tasks(plan, prm), *sweep_tasks(plan, prm),
+                         *case_tasks(plan, prm, "other: "), *H.tasks(runs),
+                         *R._figure_tasks(plan, tmp_path)])
+
+
+def test_the_report_compiles_each_group_once_each_after_the_groups_it_reuses(tmp_path):
+    """Every group the report's runs need is compiled by exactly one task; every ECU group
+    waits for the ECU loop's (``ecu_lqr``), the NAC's ECU group also for the closed loop's
+    (its law), and every run waits for its own group."""
+    tasks = _report_tasks(tmp_path)
+    warm = [t for t in tasks if t.key[0] == "warm"]
+    groups = [t.key[1] for t in warm]
+    assert len(groups) == len(set(groups))
+    assert set(groups) == {"closed_loop", "passive", *(f"ecu_{s}" for s in E.ECU_SYSTEMS
+                                                       if s in {e.system for e in
+                                                                H.default_entries()})}
+    by = {t.key: t for t in tasks}
+    for g in groups:
+        if g.startswith("ecu_") and g != "ecu_lqr":
+            assert warm_key("ecu_lqr") in by[warm_key(g)].after, g
+    assert warm_key("closed_loop") in by[warm_key("ecu_nac")].after
+    for t in tasks:
+        if t.key[0] in ("case", "sweep"):
+            assert t.after == (warm_key(warm_group(t.key[-2])),), t.key
+        if t.key[0] == "hardware":
+            assert len(t.after) == 1 and t.after[0][0] == "warm"
+    # the two longest compiles, which share nothing, start first, one per worker
+    ready = [t for t in warm if not t.after]
+    first = sorted(ready, key=lambda t: -t.cost)[:2]
+    assert {t.key[1] for t in first} == {"ecu_lqr", "closed_loop"}
+
+
+def test_the_warm_up_tables_cover_every_group():
+    assert set(WARM_COST) == set(WARM_GROUPS)
+    for g, deps in WARM_AFTER.items():
+        assert g in WARM_GROUPS and set(deps) <= set(WARM_GROUPS)
+    assert warm_group("passive", ecu=True) == "passive"
+    assert warm_group("annc") == "closed_loop" and warm_group("skyhook") is None
+    assert warm_group("my_law", ecu=True) == "ecu_lqr"  # reuses the loop, compiles its own
+    with pytest.raises(ValueError, match="unknown group 'nope'"):
+        with_warm_up([], ["nope"])
+
+
+def test_figure_tasks_draw_from_the_runs_they_name(tmp_path):
+    """Each figure waits for exactly the runs it draws: the Case's three systems, the NAC's
+    Case 1 run for the tracking figures, the whole sweep for Figure 12."""
+    plan = Plan.quick()
+    figs = {t.key[1]: t for t in R._figure_tasks(plan, tmp_path)}
+    assert set(figs) == set(R.FIGURES)
+    assert figs[5].inputs == (("case", "", "nac", 1),)
+    assert figs[16].inputs == tuple(("case", "", s, 4) for s in E.SYSTEMS)
+    assert len(figs[12].inputs) == len(E.SYSTEMS) * len(plan.omegas)
+    keys = {t.key for t in case_tasks(plan, E.Params())} | {
+        t.key for t in sweep_tasks(plan, E.Params())}
+    for t in figs.values():
+        assert set(t.inputs) <= keys
