@@ -1,7 +1,7 @@
 """Cold start: `suspensionlab reproduce` from an empty compile cache, one version against
 another, interleaved in one run.
 
-    python benchmarks/cold_start.py OLD_SRC NEW_SRC [--rounds N] [--quick]
+    python benchmarks/cold_start.py OLD_SRC NEW_SRC [--rounds N] [--quick] [--warm]
 
 OLD_SRC and NEW_SRC are the ``src`` folders of two checkouts (``git worktree add ../old
 <commit>``); ``PYTHONPATH`` selects the version. Every run gets a fresh, empty
@@ -12,6 +12,9 @@ both see the same machine state. Printed per run and as medians: wall time, and 
 CPU time is the steadier figure, the wall time is what a user waits. Each round also says
 whether the two versions wrote the same ``metrics.json``, byte for byte once its
 ``provenance`` record (commit, date: different by nature) is taken out.
+
+``--warm`` times warm runs instead: each version's cache is filled once by a first run (not
+timed), then every round reuses it, as a user's second ``reproduce`` does.
 """
 
 from __future__ import annotations
@@ -34,11 +37,13 @@ def results(metrics: bytes) -> bytes:
     return (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode()
 
 
-def one(src: str, quick: bool) -> tuple[float, float, bytes]:
-    """(wall s, CPU s, metrics.json) of one cold ``reproduce`` of the version in ``src``."""
+def one(src: str, quick: bool, cache: str | None = None) -> tuple[float, float, bytes]:
+    """(wall s, CPU s, metrics.json) of one ``reproduce`` of the version in ``src``: cold, or
+    with the compile cache in ``cache`` (kept)."""
     with tempfile.TemporaryDirectory(prefix="suspensionlab-cold-") as tmp:
-        env = dict(os.environ, PYTHONPATH=src, SUSPENSIONLAB_CACHE_DIR=f"{tmp}/cache",
-                   NUMBA_CACHE_DIR=f"{tmp}/numba")
+        where = cache or tmp
+        env = dict(os.environ, PYTHONPATH=src, SUSPENSIONLAB_CACHE_DIR=f"{where}/cache",
+                   NUMBA_CACHE_DIR=f"{where}/numba")
         cmd = [sys.executable, "-m", "suspensionlab", "reproduce", "--out", f"{tmp}/out"]
         if quick:
             cmd.append("--quick")
@@ -65,26 +70,39 @@ def main() -> None:
     ap.add_argument("new_src")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="reproduce --quick")
+    ap.add_argument("--warm", action="store_true",
+                    help="warm runs: each version's cache filled once first (not timed)")
     a = ap.parse_args()
     srcs = {"old": os.path.abspath(a.old_src), "new": os.path.abspath(a.new_src)}
     got: dict[str, list[tuple[float, float]]] = {"old": [], "new": []}
-    print(f"cold reproduce{' --quick' if a.quick else ''}, {a.rounds} round(s), "
-          f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}", flush=True)
-    for r in range(a.rounds):
-        written = {}
-        for name in ("old", "new"):
-            wall, cpu, written[name] = one(srcs[name], a.quick)
-            got[name].append((wall, cpu))
-            print(f"round {r + 1} {name}: wall {wall:6.1f} s  CPU (user+sys) {cpu:6.1f} s  "
-                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
-        print(f"round {r + 1}: metrics.json byte-identical (without provenance): "
-              f"{'yes' if written['old'] == written['new'] else 'NO'}", flush=True)
+    print(f"{'warm' if a.warm else 'cold'} reproduce{' --quick' if a.quick else ''}, "
+          f"{a.rounds} round(s), {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}",
+          flush=True)
+    with tempfile.TemporaryDirectory(prefix="suspensionlab-warm-") as keep:
+        caches = {name: f"{keep}/{name}" for name in srcs} if a.warm else {}
+        for name, cache in caches.items():
+            one(srcs[name], a.quick, cache)
+        rounds(a, srcs, got, caches)
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in got.items()}
     for k in ("old", "new"):
         print(f"median {k}: wall {med[k][0]:.1f} s, CPU {med[k][1]:.1f} s")
     print(f"new / old: wall {med['new'][0] / med['old'][0]:.2f}, "
           f"CPU {med['new'][1] / med['old'][1]:.2f}")
+
+
+def rounds(a: argparse.Namespace, srcs: dict[str, str],
+           got: dict[str, list[tuple[float, float]]], caches: dict[str, str]) -> None:
+    """The timed runs, alternating old and new."""
+    for r in range(a.rounds):
+        written = {}
+        for name in ("old", "new"):
+            wall, cpu, written[name] = one(srcs[name], a.quick, caches.get(name))
+            got[name].append((wall, cpu))
+            print(f"round {r + 1} {name}: wall {wall:6.1f} s  CPU (user+sys) {cpu:6.1f} s  "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        print(f"round {r + 1}: metrics.json byte-identical (without provenance): "
+              f"{'yes' if written['old'] == written['new'] else 'NO'}", flush=True)
 
 
 if __name__ == "__main__":
