@@ -210,3 +210,20 @@ def test_figure_tasks_draw_from_the_runs_they_name(tmp_path):
         t.key for t in sweep_tasks(plan, E.Params())}
     for t in figs.values():
         assert set(t.inputs) <= keys
+
+
+def test_the_league_loads_each_run_from_its_group():
+    """A league run in a local pool waits for the compile of its group: the ECU loop's for a
+    controller in the ECU loop, the closed loop's for the NAC, none for the full car."""
+    from suspensionlab.studies.compare.run import _warm_after, plan
+
+    jobs = plan(["passive", "nac", "lqr"], ["case1"], 1, ["rated"], None, "quarter",
+                "hand", "ecu-1kHz")
+    assert {j.controller: _warm_after(j) for j in jobs} == {
+        "passive": (warm_key("passive"),), "nac": (warm_key("ecu_nac"),),
+        "lqr": (warm_key("ecu_lqr"),)}
+    cont = plan(["nac", "skyhook"], ["case1"], 1, ["ideal"], None, "quarter", "hand", None)
+    assert [_warm_after(j) for j in cont] == [(warm_key("closed_loop"),), ()]
+    full = plan(["nac"], ["pothole:0.05x2@15:wheels=left"], 1, ["ideal"], None, "full",
+                "hand", None)
+    assert [_warm_after(j) for j in full] == [()]
