@@ -91,30 +91,37 @@ def _stamp(key, pause):
     return (key, os.getpid(), t0, time.time())
 
 
-def test_in_a_pool_no_task_starts_before_what_it_waits_for_and_slots_bound_the_work():
-    """Two processes, a diamond of tasks with one long branch: a task starts only after the
-    tasks it waits for have ended, never more than two run at once, and the long task (the
-    costliest ready) is handed out first."""
-    tasks = [Task("a", _stamp, ("a", 0.05), cost=1.0),
-             Task("long", _stamp, ("long", 0.6), after=("a",), cost=9.0),
-             *[Task(f"s{i}", _stamp, (f"s{i}", 0.05), after=("a",), cost=0.5) for i in range(6)],
-             Task("z", _stamp, ("z", 0.0), after=("long", "s0", "s5"), cost=0.0)]
-    with process_pool(2) as ex:
-        got = run_tasks(tasks, ex, 2)
-    span = {k: (v[2], v[3]) for k, v in got.items()}
-    for t in tasks:
-        for d in t.after:
-            assert span[d][1] <= span[t.key][0], (d, t.key)
-    events = sorted([(s, 1) for s, _ in span.values()] + [(e, -1) for _, e in span.values()],
-                    key=lambda x: (x[0], x[1]))
+def _peak(spans):
+    """The most intervals open at once."""
+    events = sorted([(s, 1) for s, _ in spans] + [(e, -1) for _, e in spans])
     level = peak = 0
     for _, d in events:
         level += d
         peak = max(peak, level)
-    assert peak <= 2
-    after_a = sorted((k for k in span if k != "a" and k != "z"), key=lambda k: span[k][0])
-    assert "long" in after_a[:2]  # in the first pair handed out, with s0 (same instant)
-    assert len({v[1] for v in got.values()}) == 2  # both processes worked
+    return peak
+
+
+@pytest.mark.parametrize("slots", [1, 2])
+def test_in_a_pool_no_task_starts_before_what_it_waits_for_and_slots_bound_the_work(slots):
+    """Three processes, ``slots`` tasks handed out at once: never more than ``slots`` run at
+    once (the pool alone would run three), a task starts only after the tasks it waits for
+    have ended, and the long task, listed after cheap ones, is handed out first (a pool's
+    own queue would run them in the given order)."""
+    tasks = [Task("a", _stamp, ("a", 0.05), cost=1.0),
+             *[Task(f"s{i}", _stamp, (f"s{i}", 0.1), after=("a",), cost=0.5) for i in range(6)],
+             Task("long", _stamp, ("long", 0.4), after=("a",), cost=9.0),
+             Task("z", _stamp, ("z", 0.0), after=("long", "s0", "s5"), cost=0.0)]
+    with process_pool(3) as ex:
+        got = run_tasks(tasks, ex, slots)
+    span = {k: (v[2], v[3]) for k, v in got.items()}
+    for t in tasks:
+        for d in t.after:
+            assert span[d][1] <= span[t.key][0], (d, t.key)
+    assert _peak(list(span.values())) <= slots
+    after_a = sorted((k for k in span if k not in ("a", "z")), key=lambda k: span[k][0])
+    assert after_a[0] == "long" if slots == 1 else "long" in after_a[:2]
+    if slots == 2:
+        assert _peak(list(span.values())) == 2 and len({v[1] for v in got.values()}) >= 2
 
 
 def test_inputs_are_passed_in_order_after_the_own_arguments():
@@ -142,21 +149,28 @@ def _boom():
     raise ZeroDivisionError("in the worker")
 
 
-def test_a_failing_task_raises_its_error_and_nothing_after_it_runs():
-    tasks = [Task("bad", _boom, cost=5.0), Task("next", _stamp, ("next", 0.0), after=("bad",))]
+def _touch(path):
+    with open(path, "w") as f:
+        f.write("ran")
+
+
+def test_a_failing_task_raises_its_error_and_nothing_after_it_runs(tmp_path):
+    tasks = [Task("bad", _boom, cost=5.0),
+             Task("next", _touch, (str(tmp_path / "next"),), after=("bad",))]
     with process_pool(2) as ex, pytest.raises(ZeroDivisionError, match="in the worker"):
         run_tasks(tasks, ex, 2)
+    assert not (tmp_path / "next").exists()
 
 
 # --- the report's graph -------------------------------------------------------------------
 
 def _report_tasks(tmp_path, quick=False):
+    """The report's own graph, every compile included (whatever the cache holds)."""
     plan = Plan.quick() if quick else Plan.full()
     prm = E.Params()
     _, runs = R._hardware_jobs(quick)
-    return with_warm_up([*case_tasks(plan, prm), *sweep_tasks(plan, prm),
-                         *case_tasks(plan, prm, "other: "), *H.tasks(runs),
-                         *R._figure_tasks(plan, tmp_path)])
+    return R.report_tasks(plan, prm, prm.replace(tire_contact="linear"), "linear tire: ",
+                          H.tasks(runs), tmp_path, skip_cached=False)
 
 
 def test_the_report_compiles_each_group_once_each_after_the_groups_it_reuses(tmp_path):
@@ -195,6 +209,64 @@ def test_the_warm_up_tables_cover_every_group():
     assert warm_group("my_law", ecu=True) == "ecu_lqr"  # reuses the loop, compiles its own
     with pytest.raises(ValueError, match="unknown group 'nope'"):
         with_warm_up([], ["nope"])
+    assert set(E.WARM_MARKS) == set(WARM_GROUPS)
+
+
+def test_a_group_already_in_the_cache_is_not_compiled_again(monkeypatch):
+    """A group whose kernels are on disk gets no compile task and its runs do not wait for
+    it; without a usable cache folder no group is warmed (no worker would see the others'
+    compile); the other groups stay."""
+    plan = Plan(2e-3, (10.0,), 1.0)
+    tasks = case_tasks(plan, E.Params())
+    monkeypatch.setattr(E, "on_disk", lambda *names: "engine.dopri5_passive" in names)
+    got = with_warm_up(tasks)
+    assert [t.key for t in got if t.key[0] == "warm"] == [warm_key("closed_loop")]
+    for t in got:
+        if t.key[0] == "case":
+            assert t.after == ((warm_key("closed_loop"),) if t.key[2] != "passive" else ())
+    monkeypatch.setattr(E, "CACHE_DIR", None)
+    got = with_warm_up(tasks)
+    assert all(t.key[0] != "warm" and t.after == () for t in got)
+    assert len(with_warm_up(tasks, skip_cached=False)) == len(tasks) + 2
+
+
+def test_on_disk_reads_the_cache_index_names(tmp_path, monkeypatch):
+    """A kernel is on disk when its index file is: a specialised name matches with its
+    digest only (``..._lqr`` is not ``..._lqr_preview``)."""
+    from suspensionlab.numerics import jit
+
+    d = tmp_path / "sim_x"
+    d.mkdir()
+    (d / "sampled.ctrl_step_c_lqr_preview_d0e87b6d5882-120.py311.nbi").write_text("")
+    (d / "sampled.hw_loop_e664d075369c-204.py311.nbi").write_text("")
+    (d / "nac.law-184.py311.nbi").write_text("")
+    monkeypatch.setattr(jit, "CACHE_DIR", str(tmp_path))
+    assert jit.on_disk("sampled.hw_loop", "nac.law", "sampled.ctrl_step_c_lqr_preview")
+    assert not jit.on_disk("sampled.ctrl_step_c_lqr")
+    assert not jit.on_disk("sampled.hw_loop", "engine.dopri5_passive")
+    monkeypatch.setattr(jit, "CACHE_DIR", None)
+    assert not jit.on_disk("nac.law")
+
+
+def test_run_all_and_run_cases_give_the_runs_simulate_gives():
+    """The paper's runs through the schedule: the same Results as ``simulate`` in this
+    process, bit for bit, with and without the warm-up; a frequency listed twice is refused."""
+    import numpy as np
+
+    from suspensionlab import simulate
+
+    plan = Plan(2e-3, (10.0, 40.0), 1.0)
+    runs, sweep = E.run_all(plan)
+    assert sorted(runs) == sorted((s, c) for s in E.SYSTEMS for c in E.CASES)
+    assert [(r["system"], r["omega"]) for r in sweep] == [
+        (s, w) for s in E.SYSTEMS for w in plan.omegas]
+    ref = simulate("passive", case=3, dt_out=plan.dt_out)
+    assert np.array_equal(runs["passive", 3].xs, ref.xs)
+    again = E.run_cases(plan, E.Params())
+    assert np.array_equal(again["nac", 2].xs, runs["nac", 2].xs)
+    assert E.run_all(plan, warm=())[0]["annc", 1].xs.tobytes() == runs["annc", 1].xs.tobytes()
+    with pytest.raises(ValueError, match="10 rad/s is listed twice"):
+        E.run_all(Plan(2e-3, (10.0, 10.0), 1.0))
 
 
 def test_figure_tasks_draw_from_the_runs_they_name(tmp_path):

@@ -462,9 +462,8 @@ def _write_report(out: Path, quick: bool, params: Params | None,
         # compiled once, the longest first, and each run and figure starts as soon as what
         # it needs is there; the workers keep what they loaded from one stage to the next
         hw_tasks = H.tasks(hw_runs)
-        tasks = with_warm_up([*case_tasks(plan, prm), *sweep_tasks(plan, prm),
-                              *case_tasks(plan, prm.replace(tire_contact=other), other_label),
-                              *hw_tasks, *_figure_tasks(plan, tmp / "figures")])
+        tasks = report_tasks(plan, prm, prm.replace(tire_contact=other), other_label,
+                             hw_tasks, tmp / "figures")
         if total:
             total(sum(progress_message(t.key) is not None for t in tasks) + 2
                   + len(FIGURES))
@@ -631,6 +630,36 @@ def _figure_tasks(plan: Plan, folder: Path) -> list[Task]:
         out.append(Task(("figure", num), _figure, (num, folder / f"figure{num:02d}", keys),
                         inputs=keys, cost=0.4))
     return out
+
+
+def report_tasks(plan: Plan, params: Params, other: Params, other_label: str,
+                 hardware: list[Task], figures: Path, skip_cached: bool = True
+                 ) -> list[Task]:
+    """The report's task graph: the compile of every kernel group the runs load (those not
+    yet in the on-disk cache), the Case runs and the sweep, the Case runs under the other
+    tire reading, the section "NAC on hardware" and the paper's figures.
+
+    Parameters
+    ----------
+    plan : Plan
+        What to run.
+    params : Params
+        The parameters.
+    other : Params
+        The parameters under the other reading of eq. 2 (errata E4).
+    other_label : str
+        The label of those Case runs (their keys and progress lines).
+    hardware : list of Task
+        The hardware runs (:func:`suspensionlab.studies.onhardware.tasks`).
+    figures : Path
+        The folder the figures are saved in.
+    skip_cached : bool
+        Leave out the compiles already in the on-disk cache
+        (:func:`~suspensionlab.studies.paper.experiments.with_warm_up`).
+    """
+    return with_warm_up([*case_tasks(plan, params), *sweep_tasks(plan, params),
+                         *case_tasks(plan, other, other_label), *hardware,
+                         *_figure_tasks(plan, figures)], skip_cached=skip_cached)
 
 
 def _progress(tasks: list[Task], hardware: set, progress: Callable[[str], None] | None

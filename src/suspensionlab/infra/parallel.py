@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import heapq
 import multiprocessing as mp
 import os
 import re
@@ -229,40 +230,47 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
         if t.key in by_key:
             raise ValueError(f"run_tasks: the key {t.key!r} is given twice")
         by_key[t.key] = t
-    needs = {t.key: set(t.after) | set(t.inputs) for t in tasks}
-    for k, deps in needs.items():
-        missing = [d for d in deps if d not in by_key]
-        if missing:
-            raise ValueError(f"run_tasks: task {k!r} waits for {missing[0]!r}, which is not "
-                             "a task")
     order = {t.key: i for i, t in enumerate(tasks)}
-    _check_acyclic(needs, order)
+    # linear in the tasks and their links: a count of unfinished prerequisites per task, the
+    # tasks waiting on each, and a heap of the ready ones (a league has up to 1e5 runs)
+    left: dict[Hashable, int] = {}
+    children: dict[Hashable, list[Hashable]] = {k: [] for k in by_key}
+    for t in tasks:
+        deps = set(t.after) | set(t.inputs)
+        for d in deps:
+            if d not in by_key:
+                raise ValueError(f"run_tasks: task {t.key!r} waits for {d!r}, which is not "
+                                 "a task")
+            children[d].append(t.key)
+        left[t.key] = len(deps)
+    _check_acyclic(by_key, left, children, order)
+    ready = [(-t.cost, order[t.key]) for t in tasks if not left[t.key]]
+    heapq.heapify(ready)
+    keys = [t.key for t in tasks]
     results: dict[Hashable, Any] = {}
-    pending = needs  # not started: key -> the prerequisites not finished yet
     running: dict[Future, Hashable] = {}
 
     def start() -> Task:
-        k = min((k for k, d in pending.items() if not d),
-                key=lambda k: (-by_key[k].cost, order[k]))
-        del pending[k]
-        return by_key[k]
+        return by_key[keys[heapq.heappop(ready)[1]]]
 
     def finish(key: Hashable, value: Any) -> None:
         results[key] = value
-        for d in pending.values():
-            d.discard(key)
+        for c in children[key]:
+            left[c] -= 1
+            if not left[c]:
+                heapq.heappush(ready, (-by_key[c].cost, order[c]))
         if done:
             done(key, value)
 
     def arguments(t: Task) -> tuple:
         return (*t.args, *(results[i] for i in t.inputs))
 
-    while pending or running:
+    while ready or running:
         if executor is None:  # acyclic: a task is always ready
             t = start()
             finish(t.key, t.fn(*arguments(t)))
             continue
-        while len(running) < max(1, slots) and any(not d for d in pending.values()):
+        while ready and len(running) < max(1, slots):
             t = start()
             running[executor.submit(t.fn, *arguments(t))] = t.key
         finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
@@ -271,23 +279,31 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
     return results
 
 
-def _check_acyclic(needs: dict[Hashable, set], order: dict[Hashable, int]) -> None:
-    """ValueError naming a task on a cycle of ``needs`` (Kahn's algorithm)."""
-    left = {k: set(d) for k, d in needs.items()}
-    free = [k for k, d in left.items() if not d]
-    seen = set()
+def _check_acyclic(by_key: dict[Hashable, Task], left: dict[Hashable, int],
+                   children: dict[Hashable, list[Hashable]], order: dict[Hashable, int]
+                   ) -> None:
+    """ValueError naming a task on a cycle, if there is one (Kahn's algorithm, linear)."""
+    count = dict(left)
+    free = [k for k, n in count.items() if not n]
+    seen = 0
     while free:
         k = free.pop()
-        seen.add(k)
-        for j, d in left.items():
-            if k in d:
-                d.discard(k)
-                if not d:
-                    free.append(j)
-    stuck = sorted((k for k in left if k not in seen), key=order.__getitem__)
-    if stuck:
-        raise ValueError(f"run_tasks: the tasks wait for each other in a cycle (task "
-                         f"{stuck[0]!r})")
+        seen += 1
+        for c in children[k]:
+            count[c] -= 1
+            if not count[c]:
+                free.append(c)
+    if seen == len(count):
+        return
+    # every task left waits for another task left; walk back along them until one repeats:
+    # that one is on a cycle (the first one left may only be downstream of it)
+    k = min((k for k, n in count.items() if n), key=order.__getitem__)
+    path: dict[Hashable, None] = {}
+    while k not in path:
+        path[k] = None
+        t = by_key[k]
+        k = next(d for d in (*t.after, *t.inputs) if count[d])
+    raise ValueError(f"run_tasks: the tasks wait for each other in a cycle (task {k!r})")
 
 
 CONNECT_TIMEOUT = 5.0

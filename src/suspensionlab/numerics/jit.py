@@ -182,6 +182,29 @@ def _cache_dir() -> str | None:
 CACHE_DIR = _cache_dir()
 
 
+def on_disk(*names: str) -> bool:
+    """Whether the on-disk cache of this version holds a compiled kernel of each of ``names``
+    (False without a usable cache folder).
+
+    A name is Numba's ``module.function`` as the cache files are named (``sampled.hw_loop``);
+    a specialised kernel matches with its digest (``sampled.ctrl_step_c_lqr`` matches
+    ``sampled.ctrl_step_c_lqr_713e039adae9``, not ``..._lqr_preview_...``). A warm-up that
+    would only load what is there can then be skipped.
+
+    Parameters
+    ----------
+    *names : str
+        The kernels, as ``module.function``.
+    """
+    if CACHE_DIR is None:
+        return False
+    files = []
+    for _root, _dirs, fs in os.walk(CACHE_DIR):
+        files += [f for f in fs if f.endswith(".nbi")]
+    return all(any(re.fullmatch(re.escape(n) + r"(_[0-9a-f]{12})?-\d+\.py\d+\.nbi", f)
+                   for f in files) for n in names)
+
+
 def jit(func: Callable | None = None, **kwargs: Any):
     """``numba.njit(cache=True)`` with the package's own, source-hashed cache directory
     (``numba.njit`` without a cache if that folder is not private, see ``CACHE_DIR``, or with

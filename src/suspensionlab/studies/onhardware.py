@@ -196,10 +196,11 @@ def jobs(entries: Sequence[Entry], roads: Sequence[str] = ROADS,
 
 def tasks(runs: Sequence[tuple[Entry, str, Hardware, int]], prefix: Hashable = "hardware"
           ) -> list[Task]:
-    """One task per run of :func:`jobs` (key ``(prefix, i)``), each after the compile of its
-    controller's ECU group (:func:`suspensionlab.studies.paper.experiments.warm_group`), for
-    :func:`~suspensionlab.infra.parallel.run_tasks`; :func:`table` of their results in key
-    order is :func:`compare`'s table.
+    """One task per run of :func:`jobs` (key ``(prefix, i)``), each after the compile of the
+    group its system loads in the ECU loop
+    (:func:`suspensionlab.studies.paper.experiments.warm_group`: its ECU group, passive's
+    continuous one), for :func:`~suspensionlab.infra.parallel.run_tasks`; :func:`table` of
+    their results in key order is :func:`compare`'s table.
 
     Parameters
     ----------
@@ -208,7 +209,8 @@ def tasks(runs: Sequence[tuple[Entry, str, Hardware, int]], prefix: Hashable = "
     prefix : hashable
         The first part of the keys.
     """
-    blob = snapshot()  # the controllers registered here travel with the work (spawn)
+    # the controllers registered here that the runs use travel with the work (spawn)
+    blob = snapshot({job[0].system for job in runs})
     out = []
     for i, job in enumerate(runs):
         group = warm_group(job[0].system, ecu=True)
@@ -249,9 +251,10 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
     rates_hz : sequence of float
         ECU sample rates, Hz.
     workers : int
-        Worker processes (<= 1: in this process).
+        Worker processes (<= 1 and no ``executor``: in this process).
     executor : concurrent.futures.Executor, optional
-        A pool of ``workers`` processes to run in (default: one started here).
+        A pool of ``workers`` processes to run in (default: one started here, if
+        ``workers`` > 1).
     """
 
     runs = jobs(list(entries or default_entries()), roads, rates_hz)

@@ -13,6 +13,7 @@ import numpy as np
 from ...api import simulate
 from ...infra.parallel import Task, pool_size, process_pool, run_tasks
 from ...model.params import Params
+from ...numerics.jit import CACHE_DIR, on_disk
 from ...road.profile import case as road_case
 from ...road.profile import sinusoid
 from ...sim.results import Result
@@ -156,29 +157,55 @@ def warm_key(group: str) -> tuple[str, str]:
     return ("warm", group)
 
 
-def with_warm_up(tasks: Sequence[Task], extra: Sequence[str] = ()) -> list[Task]:
+#: The kernels whose presence in the on-disk cache means a group's compile would only load
+#: them (:func:`suspensionlab.numerics.jit.on_disk`): then it is not run.
+WARM_MARKS = {"closed_loop": ("engine.dopri5_closed_loop", "base.loop_rhs_nac", "nac.law"),
+              "passive": ("engine.dopri5_passive",),
+              "hardware": ("sampled.hw_loop", "sampled.ctrl_step_c_lqr",
+                           "sampled.ctrl_step_c_nac"),
+              **{f"ecu_{s}": ("sampled.hw_loop", f"sampled.ctrl_step_c_{s}")
+                 for s in ECU_SYSTEMS}}
+
+
+def with_warm_up(tasks: Sequence[Task], extra: Sequence[str] = (),
+                 skip_cached: bool = True) -> list[Task]:
     """``tasks`` with, first, a compile task (:func:`warm_up`) for every group they come
-    after (``warm_key``) and every group of ``extra``: each group compiled once, the costliest
-    first, each after the groups of :data:`WARM_AFTER` it reuses, and every task after the
-    group it loads.
+    after and every group of ``extra``: each group compiled once, the costliest first, each
+    after the groups of :data:`WARM_AFTER` it reuses.
+
+    The runs name the group they load in their ``after`` (``warm_key(group)``, as
+    :func:`case_tasks` does). A group already in the on-disk cache (:data:`WARM_MARKS`) is
+    not compiled again, and without a usable cache folder nothing is (a worker would not
+    see what another compiled): the runs then do not wait for it.
 
     Parameters
     ----------
     tasks : sequence of Task
-        The runs; a run that reuses a group has ``warm_key(group)`` in its ``after``.
+        The runs.
     extra : sequence of str
         Groups to compile even if no task names them.
+    skip_cached : bool
+        Leave out the groups already in the on-disk cache (False: compile tasks for every
+        group, whatever is cached).
     """
     wanted = list(dict.fromkeys([*extra, *(k[1] for t in tasks for k in t.after
-                                           if isinstance(k, tuple) and k[:1] == ("warm",))]))
+                                           if _is_warm(k))]))
     for g in wanted:
         if g not in WARM_GROUPS:
             raise ValueError(f"warm_up: unknown group {g!r}; choose from "
                              f"{', '.join(WARM_GROUPS)}")
+    if skip_cached:
+        wanted = [g for g in wanted if CACHE_DIR is not None and not on_disk(*WARM_MARKS[g])]
+    keep = {warm_key(g) for g in wanted}
     warm = [Task(warm_key(g), warm_up, ((g,),),
                  after=tuple(warm_key(d) for d in WARM_AFTER.get(g, ()) if d in wanted),
                  cost=WARM_COST[g]) for g in wanted]
-    return [*warm, *tasks]
+    return [*warm, *(replace(t, after=tuple(k for k in t.after if not _is_warm(k) or k in keep))
+                     for t in tasks)]
+
+
+def _is_warm(key: Hashable) -> bool:
+    return isinstance(key, tuple) and len(key) == 2 and key[0] == "warm"
 
 
 def _after(group: str | None) -> tuple:
@@ -214,6 +241,9 @@ def sweep_tasks(plan: Plan, params: Params) -> list[Task]:
     params : Params
         The parameters.
     """
+    for i, w in enumerate(plan.omegas):
+        if w in plan.omegas[:i]:
+            raise ValueError(f"plan.omegas: {w:g} rad/s is listed twice")
     return [Task(("sweep", s, w), _sweep_point, ((s, w, plan.sweep_settle, params),),
                  after=_after(warm_group(s)), cost=0.1)
             for s in SYSTEMS for w in plan.omegas]
@@ -344,15 +374,15 @@ def run_all(plan: Plan, params: Params | None = None,
     progress : callable, optional
         Called with a short message as each run finishes.
     warm : sequence of str, optional
-        The groups compiled first (:func:`with_warm_up`; a nested tuple of groups, the form
-        of earlier versions, is flattened), each run after the group it loads;
-        None: nothing (each worker compiles what its runs need).
+        Groups compiled first beside those the runs load (:func:`with_warm_up`; a nested
+        tuple of groups, the form of earlier versions, is flattened), each run after the
+        group it loads; None or empty: no warm-up (each worker compiles what its runs need).
     executor : concurrent.futures.Executor, optional
         A pool of ``plan.workers`` processes to run in (default: one started here).
     """
     prm = params or Params()
     tasks = case_tasks(plan, prm) + sweep_tasks(plan, prm)
-    if warm is None:
+    if not warm:
         tasks = [replace(t, after=()) for t in tasks]
     else:
         flat = [g for w in warm for g in ((w,) if isinstance(w, str) else w)]
