@@ -18,10 +18,19 @@ from suspensionlab.studies.paper.experiments import SWEEP_AMPLITUDE
 FIGS = [5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]
 
 
+def _counted(out):
+    """write_report with its progress lines counted against the total it announced."""
+    steps, totals = [], []
+    doc = write_report(out, quick=True, progress=steps.append, total=totals.append)
+    assert len(totals) == 1 and totals[0] == len(steps), (totals, len(steps))
+    assert sum(s.startswith("figure ") for s in steps) == 13 and "NAC on hardware" in steps
+    return doc, steps
+
+
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("rep") / "report"
-    doc = write_report(out, quick=True)
+    doc, _ = _counted(out)
     return out, doc
 
 
@@ -108,7 +117,8 @@ def test_quick_grid_keeps_every_verdict():
 def test_twice_gives_identical_metrics(quick_report, tmp_path):
     out, _ = quick_report
     out2 = tmp_path / "again"
-    write_report(out2, quick=True)
+    _, steps = _counted(out2)  # warm: nothing is compiled, and no line says so
+    assert "kernels compiled (or loaded from the cache)" not in steps
     # the numbers are identical; the provenance records when each ran (issue 20 item 5)
     a, b = (json.loads((o / "metrics.json").read_text()) for o in (out, out2))
     assert a.pop("provenance")["date"] and b.pop("provenance")["date"]

@@ -464,9 +464,9 @@ def _write_report(out: Path, quick: bool, params: Params | None,
         hw_tasks = H.tasks(hw_runs)
         tasks = report_tasks(plan, prm, prm.replace(tire_contact=other), other_label,
                              hw_tasks, tmp / "figures")
-        if total:
-            total(sum(progress_message(t.key) is not None for t in tasks) + 2
-                  + len(FIGURES))
+        if total:  # the lines _progress prints: a compile line only if something compiles
+            total(sum(progress_message(t.key) is not None for t in tasks)
+                  + any(t.key[0] == "warm" for t in tasks) + bool(hw_tasks) + len(FIGURES))
         done = _progress(tasks, {t.key for t in hw_tasks}, progress)
         with process_pool(pool_size(plan.workers, len(tasks))) as ex:
             got = run_tasks(tasks, ex, plan.workers, done)
