@@ -132,6 +132,15 @@ def test_inputs_are_passed_in_order_after_the_own_arguments():
     assert run_tasks(tasks)["z"] == 7
 
 
+def test_a_bad_cost_or_slot_count_is_refused():
+    with pytest.raises(ValueError, match="cost must be a finite number"):
+        Task("a", abs, (1,), cost=float("nan"))
+    with pytest.raises(ValueError, match="cost must be a finite number"):
+        Task("a", abs, (1,), cost=True)
+    with pytest.raises(ValueError, match="slots must be a whole number >= 1"):
+        run_tasks([Task("a", abs, (1,))], slots=0)
+
+
 @pytest.mark.parametrize("tasks, match", [
     ([Task("a", abs, (1,)), Task("a", abs, (2,))], "key 'a' is given twice"),
     ([Task("a", abs, (1,), after=("b",))], "waits for 'b', which is not a task"),
@@ -218,6 +227,7 @@ def test_a_group_already_in_the_cache_is_not_compiled_again(monkeypatch):
     compile); the other groups stay."""
     plan = Plan(2e-3, (10.0,), 1.0)
     tasks = case_tasks(plan, E.Params())
+    monkeypatch.setattr(E, "CACHE_DIR", "/a/usable/cache")
     monkeypatch.setattr(E, "on_disk", lambda *names: "engine.dopri5_passive" in names)
     got = with_warm_up(tasks)
     assert [t.key for t in got if t.key[0] == "warm"] == [warm_key("closed_loop")]
@@ -230,17 +240,29 @@ def test_a_group_already_in_the_cache_is_not_compiled_again(monkeypatch):
     assert len(with_warm_up(tasks, skip_cached=False)) == len(tasks) + 2
 
 
-def test_on_disk_reads_the_cache_index_names(tmp_path, monkeypatch):
-    """A kernel is on disk when its index file is: a specialised name matches with its
-    digest only (``..._lqr`` is not ``..._lqr_preview``)."""
-    from suspensionlab.numerics import jit
+def test_on_disk_reads_this_checkouts_cache_index_names(tmp_path, monkeypatch):
+    """A kernel is on disk when its index file is, in the subfolder Numba uses for this
+    checkout's source folder: a specialised name matches with its digest only (``..._lqr``
+    is not ``..._lqr_preview``), and the same files written by another checkout of the same
+    sources (another folder, so another subfolder) do not count."""
+    from numba.core.caching import _CacheLocator
 
-    d = tmp_path / "sim_x"
-    d.mkdir()
-    (d / "sampled.ctrl_step_c_lqr_preview_d0e87b6d5882-120.py311.nbi").write_text("")
-    (d / "sampled.hw_loop_e664d075369c-204.py311.nbi").write_text("")
-    (d / "nac.law-184.py311.nbi").write_text("")
+    from suspensionlab.numerics import jit
+    from suspensionlab.sim import sampled
+
+    names = ("sampled.ctrl_step_c_lqr_preview_d0e87b6d5882-120.py311.nbi",
+             "sampled.hw_loop_e664d075369c-204.py311.nbi", "nac.law-184.py311.nbi")
+    other = tmp_path / "sim_0123456789abcdef0123456789abcdef01234567"  # another checkout's
+    other.mkdir()
+    for n in names:
+        (other / n).write_text("")
     monkeypatch.setattr(jit, "CACHE_DIR", str(tmp_path))
+    assert not jit.on_disk("sampled.hw_loop")
+    ours = tmp_path / _CacheLocator.get_suitable_cache_subpath(sampled.__file__)
+    assert ours.name in jit._own_subfolders()
+    ours.mkdir()
+    for n in names:
+        (ours / n).write_text("")
     assert jit.on_disk("sampled.hw_loop", "nac.law", "sampled.ctrl_step_c_lqr_preview")
     assert not jit.on_disk("sampled.ctrl_step_c_lqr")
     assert not jit.on_disk("sampled.hw_loop", "engine.dopri5_passive")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import heapq
+import math
 import multiprocessing as mp
 import os
 import re
@@ -178,7 +179,8 @@ class Task:
         The keys of tasks whose results are passed to ``fn`` after ``args``, in this order;
         each must finish first, as in ``after``.
     cost : float
-        Its estimated CPU time, s: of the tasks ready to start, the costliest starts first.
+        Its estimated CPU time, s (finite): of the tasks ready to start, the costliest starts
+        first.
     """
 
     key: Hashable
@@ -187,6 +189,12 @@ class Task:
     after: tuple = ()
     inputs: tuple = ()
     cost: float = 0.0
+
+    def __post_init__(self) -> None:
+        if (isinstance(self.cost, bool) or not isinstance(self.cost, (int, float))
+                or not math.isfinite(self.cost)):
+            raise ValueError(f"Task {self.key!r}: cost must be a finite number of seconds "
+                             f"(got {self.cost!r})")
 
 
 def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: int = 1,
@@ -223,8 +231,11 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
     Raises
     ------
     ValueError
-        A repeated key, a prerequisite that is not a task, or a cycle (before anything runs).
+        A repeated key, a prerequisite that is not a task, a cycle, or ``slots`` below 1
+        (before anything runs).
     """
+    if isinstance(slots, bool) or not isinstance(slots, int) or slots < 1:
+        raise ValueError(f"run_tasks: slots must be a whole number >= 1 (got {slots!r})")
     by_key: dict[Hashable, Task] = {}
     for t in tasks:
         if t.key in by_key:
@@ -270,7 +281,7 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
             t = start()
             finish(t.key, t.fn(*arguments(t)))
             continue
-        while ready and len(running) < max(1, slots):
+        while ready and len(running) < slots:
             t = start()
             running[executor.submit(t.fn, *arguments(t))] = t.key
         finished, _ = wait(list(running), return_when=FIRST_COMPLETED)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numba
 import numpy as np
+from numba.core import caching as _nb_caching
 from numba.core import config as _nb_config
 from numba.core.registry import CPUDispatcher
 
@@ -182,14 +183,32 @@ def _cache_dir() -> str | None:
 CACHE_DIR = _cache_dir()
 
 
+def _own_subfolders() -> set[str]:
+    """The subfolders of ``CACHE_DIR`` that hold this checkout's kernels: Numba files a
+    kernel under its source folder's name and a hash of that folder's path, so another
+    checkout of the same sources (a worktree, a CI clone, an installed copy) writes its own
+    subfolders beside these (empty if Numba's locator is not where this expects it)."""
+    subpath = getattr(getattr(_nb_caching, "_CacheLocator", None),
+                      "get_suitable_cache_subpath", None)
+    if subpath is None:
+        return set()
+    here = Path(os.path.abspath(__file__)).parents[1]
+    dirs = {p.parent for p in here.rglob("*.py")} | {p.parent for p in _PKG_DIR.rglob("*.py")}
+    return {subpath(str(d / "x.py")) for d in dirs}
+
+
+_INDEX = r"(_[0-9a-f]{12})?-\d+\.py\d+\w*\.nbi"
+
+
 def on_disk(*names: str) -> bool:
-    """Whether the on-disk cache of this version holds a compiled kernel of each of ``names``
-    (False without a usable cache folder).
+    """Whether the on-disk cache of this version, in this checkout's folders, holds a
+    compiled kernel of each of ``names`` (False without a usable cache folder).
 
     A name is Numba's ``module.function`` as the cache files are named (``sampled.hw_loop``);
     a specialised kernel matches with its digest (``sampled.ctrl_step_c_lqr`` matches
-    ``sampled.ctrl_step_c_lqr_713e039adae9``, not ``..._lqr_preview_...``). A warm-up that
-    would only load what is there can then be skipped.
+    ``sampled.ctrl_step_c_lqr_713e039adae9``, not ``..._lqr_preview_...``). It tells that
+    some specialisation was compiled, not which argument types: enough to skip a warm-up
+    that would only load what is there (a wrong guess costs time, never a result).
 
     Parameters
     ----------
@@ -199,10 +218,10 @@ def on_disk(*names: str) -> bool:
     if CACHE_DIR is None:
         return False
     files = []
-    for _root, _dirs, fs in os.walk(CACHE_DIR):
-        files += [f for f in fs if f.endswith(".nbi")]
-    return all(any(re.fullmatch(re.escape(n) + r"(_[0-9a-f]{12})?-\d+\.py\d+\.nbi", f)
-                   for f in files) for n in names)
+    for sub in _own_subfolders():
+        with contextlib.suppress(OSError):
+            files += [f for f in os.listdir(os.path.join(CACHE_DIR, sub)) if f.endswith(".nbi")]
+    return all(any(re.fullmatch(re.escape(n) + _INDEX, f) for f in files) for n in names)
 
 
 def jit(func: Callable | None = None, **kwargs: Any):

@@ -283,7 +283,7 @@ def reporter(tasks: Sequence[Task], progress: Callable[[str], None] | None
     """
     if progress is None:
         return None
-    warm = {t.key for t in tasks if isinstance(t.key, tuple) and t.key[:1] == ("warm",)}
+    warm = {t.key for t in tasks if _is_warm(t.key)}
 
     def done(key: Hashable, _result: Any) -> None:
         if key in warm:
