@@ -334,3 +334,18 @@ def test_reproduce_summary_wraps_instead_of_cutting(width, monkeypatch, tmp_path
             assert word in flat, word
     if width == 200:  # the full width is used: the table is wider than the old 110 cap
         assert max(map(len, lines)) > 110
+
+
+def test_a_figure_saved_twice_is_the_same_bytes(tmp_path):
+    """PNG and SVG alike: no date, and the SVG's element ids from a fixed salt (Matplotlib
+    draws them at random otherwise, so two reports differed in every SVG)."""
+    got = []
+    for name in ("one", "two"):
+        fig2, ax2 = F.plt.subplots()
+        ax2.plot([0, 1, 2], [0, 1, 0], label="a line")
+        ax2.legend()
+        ax2.set_title("t")
+        png, svg = F.save_both(fig2, tmp_path / name)
+        got.append((png.read_bytes(), svg.read_bytes()))
+    assert got[0][0] == got[1][0]
+    assert got[0][1] == got[1][1] and b"clipPath" in got[0][1]

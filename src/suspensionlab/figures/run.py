@@ -216,12 +216,15 @@ def fig_frequency(sweep: list[dict], band: tuple[float, float]):
 
 
 def save_both(fig, stem: Path) -> tuple[Path, Path]:
-    """Save a figure as PNG and SVG (atomically) and close it."""
+    """Save a figure as PNG and SVG (atomically) and close it; the same figure gives the same
+    bytes every time (no date, and a fixed salt for the SVG's element ids, which Matplotlib
+    otherwise draws at random)."""
     png = Path(f"{stem}.png")
     svg = Path(f"{stem}.svg")
     atomic_write(png, lambda f: fig.savefig(f, format="png", dpi=150, bbox_inches="tight",
                                             metadata={"Software": None}), binary=True)
-    atomic_write(svg, lambda f: fig.savefig(f, format="svg", bbox_inches="tight",
-                                            metadata={"Date": None}), binary=True)
+    with plt.rc_context({"svg.hashsalt": "suspensionlab"}):
+        atomic_write(svg, lambda f: fig.savefig(f, format="svg", bbox_inches="tight",
+                                                metadata={"Date": None}), binary=True)
     plt.close(fig)
     return png, svg
