@@ -109,9 +109,9 @@ controller, and that controller's callbacks,
 :func:`suspensionlab.sim.sampled.controller_callbacks`)."""
 
 #: Estimated CPU time, s, of each group's compile from an empty cache: measured one after
-#: another in one process (ECU loop and LQR first, then the closed loop, passive and the other
-#: ECU controllers; docs/numerics.md "Cold start"); ``hardware`` is its two controllers' sum.
-#: ``ecu_lqr`` includes the ECU loop itself, which every ECU group needs.
+#: another in one process (passive first, then the ECU loop with the LQR, the closed loop
+#: and the other ECU controllers; docs/numerics.md "Cold start"); ``hardware`` is the sum of
+#: its two controllers'. ``ecu_lqr`` includes the ECU loop itself, which every ECU group needs.
 WARM_COST = {"closed_loop": 11.2, "passive": 6.0, "hardware": 15.2, "ecu_lqr": 14.3,
              "ecu_nac": 0.9, "ecu_lqr_preview": 1.8, "ecu_mpc": 3.9, "ecu_mpc_preview": 1.2}
 
