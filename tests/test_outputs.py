@@ -63,7 +63,7 @@ def no_work(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the experiments ran before the output folder was checked")
 
-    monkeypatch.setattr("suspensionlab.apps.report.run_tasks", boom)
+    monkeypatch.setattr("suspensionlab.apps.report.run_in_pool", boom)
 
 
 # --- item 1: nothing the user owns is deleted or overwritten -----------------------------
@@ -130,7 +130,7 @@ def test_interrupted_reproduce_leaves_the_previous_report_and_no_temporary(tmp_p
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("suspensionlab.apps.report.run_tasks", interrupted)
+    monkeypatch.setattr("suspensionlab.apps.report.run_in_pool", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_report(out, quick=True)
     assert snapshot(out) == before

@@ -321,3 +321,13 @@ def test_the_league_loads_each_run_from_its_group():
     full = plan(["nac"], ["pothole:0.05x2@15:wheels=left"], 1, ["ideal"], None, "full",
                 "hand", None)
     assert [_warm_after(j) for j in full] == [()]
+
+
+def test_run_in_pool_starts_no_more_processes_than_tasks():
+    """Its own pool: at most one process per task, the same results as in this process."""
+    from suspensionlab.infra.parallel import run_in_pool
+
+    tasks = [Task(i, _stamp, (i, 0.05)) for i in range(2)]
+    got = run_in_pool(tasks, 8)
+    assert sorted(got) == [0, 1] and len({v[1] for v in got.values()} - {os.getpid()}) <= 2
+    assert run_in_pool([Task("x", operator.add, (1, 2))], 3)["x"] == 3

@@ -23,7 +23,7 @@ import numpy as np
 from ..figures import run as F
 from ..infra import outdir as _outdir
 from ..infra.outdir import atomic_write_text
-from ..infra.parallel import Task, pool_size, process_pool, run_tasks
+from ..infra.parallel import Task, run_in_pool
 from ..infra.version import __version__, provenance, provenance_line
 from ..model.params import Params
 from ..studies import onhardware as H
@@ -468,8 +468,7 @@ def _write_report(out: Path, quick: bool, params: Params | None,
             total(sum(progress_message(t.key) is not None for t in tasks)
                   + any(t.key[0] == "warm" for t in tasks) + bool(hw_tasks) + len(FIGURES))
         done = _progress(tasks, {t.key for t in hw_tasks}, progress)
-        with process_pool(pool_size(plan.workers, len(tasks))) as ex:
-            got = run_tasks(tasks, ex, plan.workers, done)
+        got = run_in_pool(tasks, plan.workers, done=done)
         runs, sweep = collect(got)
         readings = compare_readings({prm.tire_contact: runs,
                                      other: collect(got, other_label)[0]})

@@ -290,6 +290,34 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
     return results
 
 
+def run_in_pool(tasks: Sequence[Task], workers: int, executor: Executor | None = None,
+                done: Callable[[Hashable, Any], None] | None = None) -> dict[Hashable, Any]:
+    """:func:`run_tasks` on ``executor`` with ``workers`` slots, or on a :func:`process_pool`
+    of ``workers`` processes (never more than the tasks) started and shut down here.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The work (:func:`run_tasks`).
+    workers : int
+        Worker processes (:func:`check_workers`), and the tasks handed out at once.
+    executor : concurrent.futures.Executor, optional
+        A pool of ``workers`` processes to run in (default: one started here).
+    done : callable(key, result), optional
+        Called in this process as each task finishes.
+
+    Returns
+    -------
+    dict
+        Every task's result, by key.
+    """
+    if executor is not None:
+        return run_tasks(tasks, executor, workers, done)
+    n = pool_size(workers, len(tasks))
+    with process_pool(n) as ex:
+        return run_tasks(tasks, ex, n, done)
+
+
 def _check_acyclic(by_key: dict[Hashable, Task], left: dict[Hashable, int],
                    children: dict[Hashable, list[Hashable]], order: dict[Hashable, int]
                    ) -> None:

@@ -31,7 +31,7 @@ import pandas as pd
 from .. import presets
 from ..controllers.registry import run_registered, snapshot
 from ..hardware import Hardware
-from ..infra.parallel import Task, pool_size, process_pool, run_tasks
+from ..infra.parallel import Task, run_in_pool
 from ..model.params import Params
 from ..road.events import parse_road_spec
 from ..scoring.scores import SCORE_KEYS, empty_scores, scores
@@ -262,11 +262,7 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
         rows = [_job(j) for j in runs]
     else:
         work = tasks(runs)  # each controller's kernels compiled once, first (a cold start)
-        if executor is not None:
-            got = run_tasks(with_warm_up(work), executor, workers)
-        else:
-            with process_pool(pool_size(workers, len(work))) as ex:
-                got = run_tasks(with_warm_up(work), ex, workers)
+        got = run_in_pool(with_warm_up(work), workers, executor)
         rows = [got[t.key] for t in work]
     return table(rows)
 

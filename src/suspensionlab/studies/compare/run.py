@@ -37,7 +37,7 @@ from ...api import simulate
 from ...controllers.registry import require_available, run_registered, snapshot
 from ...hardware import PROFILES, Hardware
 from ...infra.checks import check_work_size
-from ...infra.parallel import Task, check_workers, connect, pool_size, process_pool, run_tasks
+from ...infra.parallel import Task, check_workers, connect, run_in_pool
 from ...model.params import Params, read_toml
 from ...model.valve import rated_current_mA
 from ...presets import PresetError, resolve_params
@@ -618,9 +618,8 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         # loop at the same time on a cold start (studies.paper.experiments.with_warm_up)
         tasks = with_warm_up([Task(i, run_registered, (snap, run_job, j, prm),
                                    after=_warm_after(j)) for i, j in enumerate(jobs)])
-        with process_pool(pool_size(workers, len(jobs))) as ex:
-            run_tasks(tasks, ex, pool_size(workers, len(jobs)),
-                      lambda k, v: None if isinstance(k, tuple) else finished(k, v))
+        run_in_pool(tasks, workers,
+                    done=lambda k, v: None if isinstance(k, tuple) else finished(k, v))
     df = pd.DataFrame(rows)
     for k in SCORE_KEYS:
         if k not in df:

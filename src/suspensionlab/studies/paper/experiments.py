@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ...api import simulate
-from ...infra.parallel import Task, pool_size, process_pool, run_tasks
+from ...infra.parallel import Task, run_in_pool
 from ...model.params import Params
 from ...numerics.jit import CACHE_DIR, on_disk
 from ...road.profile import case as road_case
@@ -319,11 +319,7 @@ def collect(results: dict[Hashable, Any], label: str = ""
 
 def _run(tasks: list[Task], workers: int, executor: Executor | None,
          progress: Callable[[str], None] | None) -> dict[Hashable, Any]:
-    done = reporter(tasks, progress)
-    if executor is not None:
-        return run_tasks(tasks, executor, workers, done)
-    with process_pool(pool_size(workers, len(tasks))) as ex:
-        return run_tasks(tasks, ex, workers, done)
+    return run_in_pool(tasks, workers, executor, reporter(tasks, progress))
 
 
 def warm_up(groups: tuple[str, ...]) -> tuple[str, ...]:
