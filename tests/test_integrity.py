@@ -299,6 +299,7 @@ def test_ctrl_c_of_a_sweep_is_one_line_and_the_resumed_sweep_is_quiet(tmp_path):
 def test_compare_never_starts_more_workers_than_runs(monkeypatch):
     from concurrent.futures import ThreadPoolExecutor
 
+    import suspensionlab.infra.parallel as P
     import suspensionlab.studies.compare.run as R
 
     asked = []
@@ -307,7 +308,7 @@ def test_compare_never_starts_more_workers_than_runs(monkeypatch):
         asked.append(n)
         return ThreadPoolExecutor(n)
 
-    monkeypatch.setattr(R, "process_pool", pool)
+    monkeypatch.setattr(P, "process_pool", pool)  # the pool run_in_pool starts
     df = R.compare(["passive", "skyhook"], ["case1"], budgets="ideal", workers=512)
     assert len(df) == 2 and asked == [2]
     with pytest.raises(ValueError, match="workers must be at most 512"):

@@ -8,6 +8,7 @@ from __future__ import annotations
 import operator
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from hypothesis import given, settings
@@ -331,3 +332,23 @@ def test_run_in_pool_starts_no_more_processes_than_tasks():
     got = run_in_pool(tasks, 8)
     assert sorted(got) == [0, 1] and len({v[1] for v in got.values()} - {os.getpid()}) <= 2
     assert run_in_pool([Task("x", operator.add, (1, 2))], 3)["x"] == 3
+
+
+def test_run_in_pool_sizes_its_pool_by_the_work_it_is_told(monkeypatch):
+    """A league's compile tasks start no worker of their own: the pool is as large as the
+    runs (``size``), never as the runs plus their warm-ups (issue 20, item 16)."""
+    import suspensionlab.infra.parallel as P
+
+    asked = []
+
+    def pool(n, *a, **k):
+        asked.append(n)
+        return ThreadPoolExecutor(n)
+
+    monkeypatch.setattr(P, "process_pool", pool)
+    warm = Task("warm", operator.add, (0, 0))
+    runs = [Task(i, operator.add, (i, 1), after=("warm",)) for i in range(2)]
+    assert P.run_in_pool([warm, *runs], 8, size=2) == {"warm": 0, 0: 1, 1: 2}
+    assert P.run_in_pool([warm, *runs], 8) == {"warm": 0, 0: 1, 1: 2}
+    assert asked == [2, 3]
+

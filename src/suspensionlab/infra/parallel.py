@@ -291,9 +291,10 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
 
 
 def run_in_pool(tasks: Sequence[Task], workers: int, executor: Executor | None = None,
-                done: Callable[[Hashable, Any], None] | None = None) -> dict[Hashable, Any]:
+                done: Callable[[Hashable, Any], None] | None = None,
+                size: int | None = None) -> dict[Hashable, Any]:
     """:func:`run_tasks` on ``executor`` with ``workers`` slots, or on a :func:`process_pool`
-    of ``workers`` processes (never more than the tasks) started and shut down here.
+    of ``workers`` processes (never more than ``size``) started and shut down here.
 
     Parameters
     ----------
@@ -305,6 +306,9 @@ def run_in_pool(tasks: Sequence[Task], workers: int, executor: Executor | None =
         A pool of ``workers`` processes to run in (default: one started here).
     done : callable(key, result), optional
         Called in this process as each task finishes.
+    size : int, optional
+        The pieces of work that bound the pool started here (default: every task). A league
+        passes its runs, so that the compile tasks in front of them start no extra worker.
 
     Returns
     -------
@@ -313,7 +317,7 @@ def run_in_pool(tasks: Sequence[Task], workers: int, executor: Executor | None =
     """
     if executor is not None:
         return run_tasks(tasks, executor, workers, done)
-    n = pool_size(workers, len(tasks))
+    n = pool_size(workers, len(tasks) if size is None else size)
     with process_pool(n) as ex:
         return run_tasks(tasks, ex, n, done)
 

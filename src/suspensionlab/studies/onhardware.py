@@ -262,7 +262,7 @@ def compare(entries: Sequence[Entry] | None = None, roads: Sequence[str] = ROADS
         rows = [_job(j) for j in runs]
     else:
         work = tasks(runs)  # each controller's kernels compiled once, first (a cold start)
-        got = run_in_pool(with_warm_up(work), workers, executor)
+        got = run_in_pool(with_warm_up(work), workers, executor, size=len(work))
         rows = [got[t.key] for t in work]
     return table(rows)
 

@@ -618,7 +618,7 @@ def compare(controllers: Sequence[str] | str = DEFAULT_CONTROLLERS,
         # loop at the same time on a cold start (studies.paper.experiments.with_warm_up)
         tasks = with_warm_up([Task(i, run_registered, (snap, run_job, j, prm),
                                    after=_warm_after(j)) for i, j in enumerate(jobs)])
-        run_in_pool(tasks, workers,
+        run_in_pool(tasks, workers, size=len(jobs),
                     done=lambda k, v: None if isinstance(k, tuple) else finished(k, v))
     df = pd.DataFrame(rows)
     for k in SCORE_KEYS:
