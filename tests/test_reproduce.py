@@ -3,6 +3,7 @@ report.md as a Markdown renderer (markdown-it, CommonMark with tables) reads it.
 
 import base64
 import json
+import os
 import re
 
 import jsonschema
@@ -125,7 +126,14 @@ def test_twice_gives_identical_metrics(quick_report, tmp_path):
     assert a == b
 
 
-def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch):
+@pytest.mark.parametrize("where", [
+    pytest.param("suspensionlab.figures.run.fig_frequency",  # in a worker, drawing a figure
+                 marks=pytest.mark.skipif(  # the patch reaches a worker only by fork
+                     os.environ.get("SUSPENSIONLAB_START_METHOD", "fork") != "fork",
+                     reason="workers not forked")),
+    "suspensionlab.apps.report.compare_readings",  # in this process, after the pool
+])
+def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch, where):
     from suspensionlab.infra import outdir
 
     out = tmp_path / "rep"
@@ -136,7 +144,7 @@ def test_interrupted_run_leaves_no_half_report(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("suspensionlab.figures.run.fig_frequency", boom)
+    monkeypatch.setattr(where, boom)
     with pytest.raises(KeyboardInterrupt):
         write_report(out, quick=True)
     assert (out / "report.md").read_text() == "previous report"  # untouched

@@ -8,7 +8,7 @@ from __future__ import annotations
 import operator
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 
 import pytest
 from hypothesis import given, settings
@@ -204,7 +204,7 @@ def test_the_report_compiles_each_group_once_each_after_the_groups_it_reuses(tmp
             assert t.after == (warm_key(warm_group(t.key[-2])),), t.key
         if t.key[0] == "hardware":
             assert len(t.after) == 1 and t.after[0][0] == "warm"
-    # the two longest compiles, which share nothing, start first, one per worker
+    # the two longest compiles (they share only the plant's kernels) start first, one each
     ready = [t for t in warm if not t.after]
     first = sorted(ready, key=lambda t: -t.cost)[:2]
     assert {t.key[1] for t in first} == {"ecu_lqr", "closed_loop"}
@@ -214,6 +214,10 @@ def test_the_warm_up_tables_cover_every_group():
     assert set(WARM_COST) == set(WARM_GROUPS)
     for g, deps in WARM_AFTER.items():
         assert g in WARM_GROUPS and set(deps) <= set(WARM_GROUPS)
+    # every group that runs the ECU loop loads it from ecu_lqr's compile (hw_loop)
+    for g in WARM_GROUPS:
+        if (g.startswith("ecu_") and g != "ecu_lqr") or g == "hardware":
+            assert "ecu_lqr" in WARM_AFTER[g], g
     assert warm_group("passive", ecu=True) == "passive"
     assert warm_group("annc") == "closed_loop" and warm_group("skyhook") is None
     assert warm_group("my_law", ecu=True) == "ecu_lqr"  # reuses the loop, compiles its own
@@ -245,14 +249,19 @@ def test_on_disk_reads_this_checkouts_cache_index_names(tmp_path, monkeypatch):
     """A kernel is on disk when its index file is, in the subfolder Numba uses for this
     checkout's source folder: a specialised name matches with its digest only (``..._lqr``
     is not ``..._lqr_preview``), and the same files written by another checkout of the same
-    sources (another folder, so another subfolder) do not count."""
+    sources (another folder, so another subfolder) do not count, nor does another Python's
+    index in our folder (a tox run of two Pythons sharing one cache)."""
+    import sys
+
     from numba.core.caching import _CacheLocator
 
     from suspensionlab.numerics import jit
     from suspensionlab.sim import sampled
 
-    names = ("sampled.ctrl_step_c_lqr_preview_d0e87b6d5882-120.py311.nbi",
-             "sampled.hw_loop_e664d075369c-204.py311.nbi", "nac.law-184.py311.nbi")
+    py = f".py{sys.version_info[0]}{sys.version_info[1]}{sys.abiflags}.nbi"
+    names = (f"sampled.ctrl_step_c_lqr_preview_d0e87b6d5882-120{py}",
+             f"sampled.hw_loop_e664d075369c-204{py}", f"nac.law-184{py}",
+             f"engine.dopri5_passive-80.py{sys.version_info[0]}{sys.version_info[1] + 1}.nbi")
     other = tmp_path / "sim_0123456789abcdef0123456789abcdef01234567"  # another checkout's
     other.mkdir()
     for n in names:
@@ -266,7 +275,7 @@ def test_on_disk_reads_this_checkouts_cache_index_names(tmp_path, monkeypatch):
         (ours / n).write_text("")
     assert jit.on_disk("sampled.hw_loop", "nac.law", "sampled.ctrl_step_c_lqr_preview")
     assert not jit.on_disk("sampled.ctrl_step_c_lqr")
-    assert not jit.on_disk("sampled.hw_loop", "engine.dopri5_passive")
+    assert not jit.on_disk("sampled.hw_loop", "engine.dopri5_passive")  # another Python's
     monkeypatch.setattr(jit, "CACHE_DIR", None)
     assert not jit.on_disk("nac.law")
 
@@ -324,14 +333,56 @@ def test_the_league_loads_each_run_from_its_group():
     assert [_warm_after(j) for j in full] == [()]
 
 
-def test_run_in_pool_starts_no_more_processes_than_tasks():
-    """Its own pool: at most one process per task, the same results as in this process."""
-    from suspensionlab.infra.parallel import run_in_pool
+def test_run_in_pool_starts_no_more_processes_than_tasks(monkeypatch):
+    """Its own pool: the tasks run in worker processes, at most one per task, and the pool
+    is shut down; a pool given is used as it is, none started, and ``workers`` is checked."""
+    import suspensionlab.infra.parallel as P
 
     tasks = [Task(i, _stamp, (i, 0.05)) for i in range(2)]
-    got = run_in_pool(tasks, 8)
-    assert sorted(got) == [0, 1] and len({v[1] for v in got.values()} - {os.getpid()}) <= 2
-    assert run_in_pool([Task("x", operator.add, (1, 2))], 3)["x"] == 3
+    got = P.run_in_pool(tasks, 8)
+    assert sorted(got) == [0, 1] and os.getpid() not in {v[1] for v in got.values()}
+    asked = []
+    real = P.process_pool
+
+    def counted(n, *a, **k):
+        asked.append(n)
+        return real(n, *a, **k)
+
+    monkeypatch.setattr(P, "process_pool", counted)
+    assert P.run_in_pool(tasks, 8).keys() == {0, 1} and asked == [2]
+    assert P.run_in_pool([Task("x", operator.add, (1, 2))], 3)["x"] == 3 and asked == [2, 1]
+    with ThreadPoolExecutor(2) as ex:
+        assert P.run_in_pool([Task("x", operator.add, (1, 2))], 2, ex) == {"x": 3}
+        with pytest.raises(ValueError, match="workers must be a whole number"):
+            P.run_in_pool([Task("x", operator.add, (1, 2))], True, ex)
+    assert asked == [2, 1]  # the given pool, none started
+
+
+class _Held(Executor):
+    """An executor that fails the first task it is given at once and never starts the
+    others (they stay pending, as in a busy pool's queue)."""
+
+    def __init__(self):
+        self.futures = []
+
+    def submit(self, fn, *args, **kwargs):
+        fut = Future()
+        if not self.futures:
+            fut.set_exception(RuntimeError("first task failed"))
+        self.futures.append(fut)
+        return fut
+
+
+def test_a_failing_task_cancels_the_tasks_not_started():
+    """The error is the task's own, and what was handed to the pool but not started is
+    cancelled, so that a caller's pool does not run on with work nobody will collect."""
+    ex = _Held()
+    tasks = [Task("a", operator.add, (1, 1), cost=3.0), Task("b", operator.add, (1, 2)),
+             Task("c", operator.add, (1, 3)), Task("d", operator.add, (1, 4), after=("a",))]
+    with pytest.raises(RuntimeError, match="first task failed"):
+        run_tasks(tasks, ex, 3)
+    assert len(ex.futures) == 3  # d waited for a, and never went in
+    assert [f.cancelled() for f in ex.futures] == [False, True, True]
 
 
 def test_run_in_pool_sizes_its_pool_by_the_work_it_is_told(monkeypatch):

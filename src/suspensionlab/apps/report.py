@@ -655,6 +655,11 @@ def report_tasks(plan: Plan, params: Params, other: Params, other_label: str,
     skip_cached : bool
         Leave out the compiles already in the on-disk cache
         (:func:`~suspensionlab.studies.paper.experiments.with_warm_up`).
+
+    Returns
+    -------
+    list of Task
+        The graph, for :func:`~suspensionlab.infra.parallel.run_in_pool`.
     """
     return with_warm_up([*case_tasks(plan, params), *sweep_tasks(plan, params),
                          *case_tasks(plan, other, other_label), *hardware,

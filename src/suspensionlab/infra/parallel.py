@@ -233,6 +233,9 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
     ValueError
         A repeated key, a prerequisite that is not a task, a cycle, or ``slots`` below 1
         (before anything runs).
+    Exception
+        The first failing task's own error, once it is collected; the tasks not yet started
+        are cancelled.
     """
     if isinstance(slots, bool) or not isinstance(slots, int) or slots < 1:
         raise ValueError(f"run_tasks: slots must be a whole number >= 1 (got {slots!r})")
@@ -276,17 +279,24 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None, slots: in
     def arguments(t: Task) -> tuple:
         return (*t.args, *(results[i] for i in t.inputs))
 
-    while ready or running:
-        if executor is None:  # acyclic: a task is always ready
-            t = start()
-            finish(t.key, t.fn(*arguments(t)))
-            continue
-        while ready and len(running) < slots:
-            t = start()
-            running[executor.submit(t.fn, *arguments(t))] = t.key
-        finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-        for fut in sorted(finished, key=lambda f: order[running[f]]):
-            finish(running.pop(fut), fut.result())
+    try:
+        while ready or running:
+            if executor is None:  # acyclic: a task is always ready
+                t = start()
+                finish(t.key, t.fn(*arguments(t)))
+                continue
+            while ready and len(running) < slots:
+                t = start()
+                running[executor.submit(t.fn, *arguments(t))] = t.key
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: order[running[f]]):
+                finish(running.pop(fut), fut.result())
+    except BaseException:
+        # a task failed or Ctrl-C: what has not started never will (a task already running
+        # in a caller's executor is the caller's to wait for or cancel)
+        for fut in running:
+            fut.cancel()
+        raise
     return results
 
 
@@ -314,9 +324,16 @@ def run_in_pool(tasks: Sequence[Task], workers: int, executor: Executor | None =
     -------
     dict
         Every task's result, by key.
+
+    Raises
+    ------
+    ValueError
+        ``workers`` out of range (:func:`check_workers`), or as :func:`run_tasks`.
+    Exception
+        A task's own error (:func:`run_tasks`); a pool started here is shut down first.
     """
     if executor is not None:
-        return run_tasks(tasks, executor, workers, done)
+        return run_tasks(tasks, executor, check_workers(workers), done)
     n = pool_size(workers, len(tasks) if size is None else size)
     with process_pool(n) as ex:
         return run_tasks(tasks, ex, n, done)

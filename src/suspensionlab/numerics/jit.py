@@ -18,6 +18,7 @@ import os
 import re
 import shutil
 import stat
+import sys
 import time
 import types
 import warnings
@@ -197,7 +198,12 @@ def _own_subfolders() -> set[str]:
     return {subpath(str(d / "x.py")) for d in dirs}
 
 
-_INDEX = r"(_[0-9a-f]{12})?-\d+\.py\d+\w*\.nbi"
+# Numba's index file name: the kernel, its digest if specialised, its line, and this
+# interpreter's version and ABI flags (numba.core.caching._CacheImpl.get_filename_base): a
+# file another Python wrote in the same folder is not this one's cache
+_INDEX = (r"(_[0-9a-f]{12})?-\d+"
+          + re.escape(f".py{sys.version_info[0]}{sys.version_info[1]}"
+                      f"{getattr(sys, 'abiflags', '')}.nbi"))
 
 
 def on_disk(*names: str) -> bool:
@@ -214,6 +220,11 @@ def on_disk(*names: str) -> bool:
     ----------
     *names : str
         The kernels, as ``module.function``.
+
+    Returns
+    -------
+    bool
+        True if every name has an index file of this Python in this checkout's folders.
     """
     if CACHE_DIR is None:
         return False

@@ -118,7 +118,7 @@ WARM_COST = {"closed_loop": 11.2, "passive": 6.0, "hardware": 15.2, "ecu_lqr": 1
 #: The groups each group waits for when both are compiled: those whose kernels it reuses
 #: from the on-disk cache instead of compiling them a second time at the same time (the ECU
 #: loop, with ``ecu_lqr``; the NAC's law, with ``closed_loop``; the QP and preview pieces).
-WARM_AFTER = {"ecu_nac": ("closed_loop", "ecu_lqr"), "hardware": ("closed_loop",),
+WARM_AFTER = {"ecu_nac": ("closed_loop", "ecu_lqr"), "hardware": ("closed_loop", "ecu_lqr"),
               "ecu_lqr_preview": ("ecu_lqr",), "ecu_mpc": ("ecu_lqr",),
               "ecu_mpc_preview": ("ecu_lqr", "ecu_mpc", "ecu_lqr_preview")}
 
@@ -188,6 +188,17 @@ def with_warm_up(tasks: Sequence[Task], extra: Sequence[str] = (),
     skip_cached : bool
         Leave out the groups already in the on-disk cache (False: compile tasks for every
         group, whatever is cached).
+
+    Returns
+    -------
+    list of Task
+        The compile tasks (key ``warm_key(group)``), then ``tasks``, whose links to a group
+        left out are dropped.
+
+    Raises
+    ------
+    ValueError
+        A group not in :data:`WARM_GROUPS`.
     """
     wanted = list(dict.fromkeys([*extra, *(k[1] for t in tasks for k in t.after
                                            if _is_warm(k))]))
@@ -225,6 +236,12 @@ def case_tasks(plan: Plan, params: Params, label: str = "") -> list[Task]:
         The parameters.
     label : str
         Part of the keys: tells one set of Case runs from another (another tire reading).
+
+    Returns
+    -------
+    list of Task
+        One per Case of :data:`CASES` and system of :data:`SYSTEMS`; each returns a
+        :class:`~suspensionlab.sim.results.Result`.
     """
     return [Task(("case", label, s, c), _case_run, ((s, c, plan.dt_out, params),),
                  after=_after(warm_group(s)), cost=0.3)
@@ -241,6 +258,17 @@ def sweep_tasks(plan: Plan, params: Params) -> list[Task]:
         What to run.
     params : Params
         The parameters.
+
+    Returns
+    -------
+    list of Task
+        One per system and frequency; each returns a dict of the steady amplitudes (body
+        acceleration, m/s^2; travel, m) and whether the wheel left the road.
+
+    Raises
+    ------
+    ValueError
+        A frequency listed twice (its two runs would have one key).
     """
     for i, w in enumerate(plan.omegas):
         if w in plan.omegas[:i]:
