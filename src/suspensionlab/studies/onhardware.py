@@ -37,7 +37,7 @@ from ..road.events import parse_road_spec
 from ..scoring.scores import SCORE_KEYS, empty_scores, scores
 from ..sim.results import SimulationError
 from ..sim.sampled import design_at_rate, simulate_sampled
-from .paper.experiments import warm_group, warm_key, with_warm_up
+from .paper.experiments import warm_after, with_warm_up
 
 #: The roads of the comparison: the paper's Cases and one ISO road (seed 0).
 ROADS = ("case1", "case2", "case3", "case4", "iso:C@20:len=100")
@@ -213,9 +213,8 @@ def tasks(runs: Sequence[tuple[Entry, str, Hardware, int]], prefix: Hashable = "
     blob = snapshot({job[0].system for job in runs})
     out = []
     for i, job in enumerate(runs):
-        group = warm_group(job[0].system, ecu=True)
         out.append(Task((prefix, i), run_registered, (blob, _job, job),
-                        after=() if group is None else (warm_key(group),), cost=0.1))
+                        after=warm_after(job[0].system, ecu=True), cost=0.1))
     return out
 
 

@@ -52,7 +52,7 @@ from ...sim.systems import SYSTEMS
 from ...vehicle.params import resolve_fullcar_params
 from ...vehicle.road4 import parse_full_spec
 from ...vehicle.simulate import SYSTEM_NAMES
-from ..paper.experiments import warm_group, warm_key, with_warm_up
+from ..paper.experiments import warm_after, with_warm_up
 from ..tune.spec import hardware_from_table
 from .full import run_full_job
 
@@ -445,9 +445,8 @@ def plan(controllers: Sequence[str] | str, roads: Sequence[str] | str, seeds: in
 
 def _warm_after(job: Job) -> tuple:
     """The warm-up group a run loads its kernels from (none for the full car)."""
-    group = None if job.vehicle == "full" else warm_group(job.controller,
-                                                           ecu=job.hardware is not None)
-    return () if group is None else (warm_key(group),)
+    return () if job.vehicle == "full" else warm_after(job.controller,
+                                                       ecu=job.hardware is not None)
 
 
 def run_job(job: Job, params: Params | None = None) -> dict[str, Any]:

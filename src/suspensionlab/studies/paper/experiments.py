@@ -220,7 +220,23 @@ def _is_warm(key: Hashable) -> bool:
     return isinstance(key, tuple) and len(key) == 2 and key[0] == "warm"
 
 
-def _after(group: str | None) -> tuple:
+def warm_after(system: str, ecu: bool = False) -> tuple:
+    """The ``after`` of a run of ``system``: the key of its group's compile
+    (:func:`warm_group`), or nothing when no group covers it.
+
+    Parameters
+    ----------
+    system : str
+        The system run.
+    ecu : bool
+        Run in the ECU loop, not in the continuous-time integrator.
+
+    Returns
+    -------
+    tuple
+        ``(warm_key(group),)`` or ``()``.
+    """
+    group = warm_group(system, ecu)
     return () if group is None else (warm_key(group),)
 
 
@@ -244,7 +260,7 @@ def case_tasks(plan: Plan, params: Params, label: str = "") -> list[Task]:
         :class:`~suspensionlab.sim.results.Result`.
     """
     return [Task(("case", label, s, c), _case_run, ((s, c, plan.dt_out, params),),
-                 after=_after(warm_group(s)), cost=0.3)
+                 after=warm_after(s), cost=0.3)
             for c in CASES for s in SYSTEMS]
 
 
@@ -274,7 +290,7 @@ def sweep_tasks(plan: Plan, params: Params) -> list[Task]:
         if w in plan.omegas[:i]:
             raise ValueError(f"plan.omegas: {w:g} rad/s is listed twice")
     return [Task(("sweep", s, w), _sweep_point, ((s, w, plan.sweep_settle, params),),
-                 after=_after(warm_group(s)), cost=0.1)
+                 after=warm_after(s), cost=0.1)
             for s in SYSTEMS for w in plan.omegas]
 
 
